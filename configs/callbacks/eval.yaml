@@ -1,0 +1,3 @@
+registration_figures:
+  _target_: usflow.tasks.callbacks.RegistrationFigures
+  n_pairs: 2

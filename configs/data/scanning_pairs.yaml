@@ -1,0 +1,10 @@
+# Registration pairs from scanning sequences (constant force, moving probe): frame 0 vs every later frame.
+defaults:
+  - _phantom_default
+  - /dataset@default_dataset: scanning
+  - _self_
+_target_: usflow.data.datamodules.RegistrationDataModule
+train_pairs: {reference_force_n: 8.0, deformed_force_n: [0.0, 1000.0], tolerance_n: 0.5}
+val_pairs: {reference_force_n: 8.0, deformed_force_n: [0.0, 1000.0], tolerance_n: 0.5}
+test_pair_sets:
+  scanning_8N: {reference_force_n: 8.0, deformed_force_n: [0.0, 1000.0], tolerance_n: 0.5}

@@ -1,0 +1,6 @@
+# Image / vessel-mask samples (vein 1, artery 2) for the U-Net.
+defaults:
+  - _phantom_default
+  - /dataset@default_dataset: palpation
+  - _self_
+_target_: usflow.data.datamodules.SegmentationDataModule

@@ -1,0 +1,22 @@
+# python train.py [model=...] [loss=...] [data.root=DIR] [experiment=...] [-m ...]
+defaults:
+  - _self_
+  - data: palpation_pairs
+  - model: farneback
+  - loss: none
+  - trainer: cpu
+  - logger: tensorboard
+  - callbacks: default
+  - paths: default
+  - hydra: default
+  - experiment: null
+  - hparams_search: null
+  - debug: null
+
+task_name: train
+tags: [dev]
+train: true        # fit (skipped, with a log line, for models without trainable parameters)
+test: true         # test on the test split's pair sets; writes results.md / results.csv and figures
+ckpt_path: null    # resume training from this checkpoint
+seed: 12345
+optimized_metric: val/ssim   # returned to Hydra sweepers

@@ -1,0 +1,8 @@
+_target_: lightning.pytorch.trainer.Trainer
+default_root_dir: ${paths.output_dir}
+min_epochs: 1
+max_epochs: 10
+check_val_every_n_epoch: 1
+log_every_n_steps: 10
+gradient_clip_val: null
+deterministic: false

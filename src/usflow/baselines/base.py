@@ -1,0 +1,60 @@
+"""The registration interface every method implements, learned or classical."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+import torch
+from torch import nn
+
+from usflow.flow import flow_to_torch
+
+
+class Registrar(nn.Module, ABC):
+    """``forward(deformed, reference)`` → flow.
+
+    Inputs ``(B, 1, H, W)`` float in [0, 1]; output ``(B, 2, H, W)`` float32 in the project convention
+    ``deformed(x) ≈ reference(x + flow(x))`` (:mod:`usflow.flow`). ``trainable`` says whether fitting
+    can change it.
+    """
+
+    @abstractmethod
+    def forward(self, deformed: torch.Tensor, reference: torch.Tensor) -> torch.Tensor: ...
+
+    @property
+    def trainable(self) -> bool:
+        return any(p.requires_grad for p in self.parameters())
+
+
+class PairwiseRegistrar(Registrar):
+    """A registrar defined on one numpy pair at a time (classical methods); batches are looped."""
+
+    @abstractmethod
+    def register_pair(self, deformed: np.ndarray, reference: np.ndarray) -> np.ndarray:
+        """``(H, W)`` uint8 images → ``(H, W, 2)`` float32 flow, ``deformed(x) ≈ reference(x + flow(x))``."""
+
+    @torch.no_grad()
+    def forward(self, deformed: torch.Tensor, reference: torch.Tensor) -> torch.Tensor:
+        _check_pair_batch(deformed, reference)
+        to_u8 = lambda t: (t.detach().clamp(0, 1) * 255).round().to(torch.uint8).cpu().numpy()  # noqa: E731
+        d, r = to_u8(deformed[:, 0]), to_u8(reference[:, 0])
+        flows = [flow_to_torch(self.register_pair(d[i], r[i])) for i in range(d.shape[0])]
+        return torch.stack(flows).to(deformed.device)
+
+
+class IdentityRegistrar(Registrar):
+    """Zero flow: the "no registration" row of every table."""
+
+    def forward(self, deformed: torch.Tensor, reference: torch.Tensor) -> torch.Tensor:
+        _check_pair_batch(deformed, reference)
+        b, _, h, w = deformed.shape
+        return deformed.new_zeros((b, 2, h, w))
+
+
+def _check_pair_batch(deformed: torch.Tensor, reference: torch.Tensor) -> None:
+    if deformed.ndim != 4 or deformed.shape[1] != 1 or deformed.shape != reference.shape:
+        raise ValueError(
+            f"registrar: expected deformed and reference of the same shape (B, 1, H, W), "
+            f"got {tuple(deformed.shape)} and {tuple(reference.shape)}"
+        )

@@ -1,0 +1,186 @@
+"""Torch datasets over sequences in the usflow format.
+
+* :class:`ForcePairDataset` — (reference, deformed) image pairs chosen by probe force, for registration;
+* :class:`ForceSequenceDataset` — force-ordered windows of consecutive frames, for Phy-UGen;
+* :class:`SegmentationDataset` — image / vessel-mask samples, for the U-Net.
+
+Images are float32 in [0, 1] with a channel axis; masks int64 ``(H, W)``; flows ``(2, H, W)`` in the
+convention of :mod:`usflow.flow` (``deformed(x) ≈ reference(x + flow(x))``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from usflow.data.format import SequenceInfo
+from usflow.flow import flow_to_torch, relative_flow
+
+
+@dataclass(frozen=True)
+class PairSpec:
+    """Which frames make a pair.
+
+    ``reference_force_n``: the reference is the frame nearest this force (within ``tolerance_n``).
+    ``deformed_force_n``: a force (nearest frame within tolerance) or ``[low, high]`` (every frame in
+    the range, one pair each).
+    """
+
+    reference_force_n: float = 2.0
+    deformed_force_n: float | tuple[float, float] = 10.0
+    tolerance_n: float = 1.0
+
+    def __post_init__(self):
+        target = self.deformed_force_n
+        if isinstance(target, Sequence) and not (len(target) == 2 and target[0] <= target[1]):
+            raise ValueError(f"deformed_force_n: expected a force or [low, high] with low <= high, got {target!r}")
+        if self.tolerance_n < 0:
+            raise ValueError(f"tolerance_n: expected >= 0, got {self.tolerance_n}")
+
+
+def _nearest(forces: np.ndarray, target: float, tolerance: float) -> int | None:
+    i = int(np.argmin(np.abs(forces - target)))
+    return i if abs(forces[i] - target) <= tolerance else None
+
+
+def select_pairs(sequence: SequenceInfo, spec: PairSpec) -> list[tuple[int, int]]:
+    """Row indices ``(reference, deformed)`` of the pairs ``spec`` picks in one sequence (may be empty)."""
+    ref = _nearest(sequence.force_n, spec.reference_force_n, spec.tolerance_n)
+    if ref is None:
+        return []
+    target = spec.deformed_force_n
+    if isinstance(target, Sequence):
+        rows = np.flatnonzero((sequence.force_n >= target[0]) & (sequence.force_n <= target[1]))
+        return [(ref, int(d)) for d in rows if d != ref]
+    d = _nearest(sequence.force_n, float(target), spec.tolerance_n)
+    return [] if d is None or d == ref else [(ref, d)]
+
+
+def ground_truth_between(sequence: SequenceInfo, r: int, d: int) -> np.ndarray:
+    """Ground-truth flow ``(H, W, 2)`` from row ``r`` to row ``d``, from the stored frame-0 flows."""
+    flow_r, flow_d = sequence.load_flow(r), sequence.load_flow(d)
+    return flow_d if not flow_r.any() else relative_flow(flow_r, flow_d)
+
+
+class ForcePairDataset(Dataset):
+    """Registration pairs across sequences.
+
+    Each item: ``reference``, ``deformed`` ``(1, H, W)``; ``force_reference``, ``force_deformed``
+    (newtons); ``sequence`` (name); when every sequence has them, ``mask_reference``,
+    ``mask_deformed`` ``(H, W)`` int64 and ``flow`` ``(2, H, W)`` ground truth reference → deformed.
+    """
+
+    def __init__(self, sequences: list[SequenceInfo], spec: PairSpec):
+        self.sequences = sequences
+        self.spec = spec
+        self.pairs = [(s, r, d) for s, seq in enumerate(sequences) for r, d in select_pairs(seq, spec)]
+        if not self.pairs:
+            forces = sorted({round(float(f), 1) for seq in sequences for f in seq.force_n})
+            raise ValueError(
+                f"no pair matches reference {spec.reference_force_n} N / deformed {spec.deformed_force_n} N "
+                f"(±{spec.tolerance_n} N) in {len(sequences)} sequence(s); forces present: {forces[:12]}..."
+            )
+        self.has_masks = all(seq.has_masks for seq in sequences)
+        self.has_flow = all(seq.has_flow for seq in sequences)
+
+    def __len__(self) -> int:
+        return len(self.pairs)
+
+    def __getitem__(self, index: int) -> dict:
+        s, r, d = self.pairs[index]
+        seq = self.sequences[s]
+        item = {
+            "reference": torch.from_numpy(seq.load_image(r))[None],
+            "deformed": torch.from_numpy(seq.load_image(d))[None],
+            "force_reference": torch.tensor(seq.force_n[r], dtype=torch.float32),
+            "force_deformed": torch.tensor(seq.force_n[d], dtype=torch.float32),
+            "sequence": seq.name,
+        }
+        if self.has_masks:
+            item["mask_reference"] = torch.from_numpy(seq.load_mask(r).astype(np.int64))
+            item["mask_deformed"] = torch.from_numpy(seq.load_mask(d).astype(np.int64))
+        if self.has_flow:
+            item["flow"] = flow_to_torch(ground_truth_between(seq, r, d))
+        return item
+
+
+class ForceSequenceDataset(Dataset):
+    """Windows of ``length`` frames in increasing force order, within ``[force_min_n, force_max_n]``.
+
+    Each item: ``images`` ``(T, 1, H, W)``, ``forces`` ``(T,)``, ``sequence`` (name), and when present
+    ``flows`` ``(T, 2, H, W)`` (ground truth from the window's first frame) and ``masks`` ``(T, H, W)``.
+    """
+
+    def __init__(
+        self,
+        sequences: list[SequenceInfo],
+        *,
+        length: int = 10,
+        stride: int = 1,
+        force_min_n: float = float("-inf"),
+        force_max_n: float = float("inf"),
+    ):
+        if length < 2:
+            raise ValueError(f"length: a window needs at least 2 frames, got {length}")
+        if stride < 1:
+            raise ValueError(f"stride: expected >= 1, got {stride}")
+        self.sequences = sequences
+        self.length = length
+        self.windows: list[tuple[int, np.ndarray]] = []
+        for s, seq in enumerate(sequences):
+            rows = np.flatnonzero((seq.force_n >= force_min_n) & (seq.force_n <= force_max_n))
+            rows = rows[np.argsort(seq.force_n[rows], kind="stable")]
+            for start in range(0, len(rows) - length + 1, stride):
+                self.windows.append((s, rows[start : start + length]))
+        if not self.windows:
+            raise ValueError(
+                f"no window of {length} frames with forces in [{force_min_n}, {force_max_n}] N "
+                f"in {len(sequences)} sequence(s)"
+            )
+        self.has_masks = all(seq.has_masks for seq in sequences)
+        self.has_flow = all(seq.has_flow for seq in sequences)
+
+    def __len__(self) -> int:
+        return len(self.windows)
+
+    def __getitem__(self, index: int) -> dict:
+        s, rows = self.windows[index]
+        seq = self.sequences[s]
+        item = {
+            "images": torch.from_numpy(np.stack([seq.load_image(r) for r in rows]))[:, None],
+            "forces": torch.from_numpy(seq.force_n[rows].astype(np.float32)),
+            "sequence": seq.name,
+        }
+        if self.has_masks:
+            item["masks"] = torch.from_numpy(np.stack([seq.load_mask(r) for r in rows]).astype(np.int64))
+        if self.has_flow:
+            item["flows"] = torch.stack([flow_to_torch(ground_truth_between(seq, rows[0], r)) for r in rows])
+        return item
+
+
+class SegmentationDataset(Dataset):
+    """Every frame that has a mask: ``image`` ``(1, H, W)``, ``mask`` ``(H, W)`` int64, ``force`` (N)."""
+
+    def __init__(self, sequences: list[SequenceInfo]):
+        missing = [seq.path for seq in sequences if not seq.has_masks]
+        if missing:
+            raise ValueError(f"{missing[0]}: segmentation needs masks/ in every sequence")
+        self.sequences = sequences
+        self.samples = [(s, i) for s, seq in enumerate(sequences) for i in range(len(seq))]
+
+    def __len__(self) -> int:
+        return len(self.samples)
+
+    def __getitem__(self, index: int) -> dict:
+        s, i = self.samples[index]
+        seq = self.sequences[s]
+        return {
+            "image": torch.from_numpy(seq.load_image(i))[None],
+            "mask": torch.from_numpy(seq.load_mask(i).astype(np.int64)),
+            "force": torch.tensor(seq.force_n[i], dtype=torch.float32),
+            "sequence": seq.name,
+        }

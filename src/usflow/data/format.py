@@ -1,0 +1,284 @@
+"""The usflow dataset format on disk: write, read and validate.
+
+Layout (documented for users in ``data/README.md``)::
+
+    <root>/dataset.json                      image size, pixel spacing, generator and seed
+    <root>/<split>/<sequence>/meta.csv       frame,force_n[,time_s,probe_x_mm]
+    <root>/<split>/<sequence>/frames/000000.png   8-bit grayscale B-mode
+    <root>/<split>/<sequence>/masks/000000.png    optional, 0 background / 1 vein / 2 artery
+    <root>/<split>/<sequence>/flow/000000.npy     optional, float32 (H, W, 2), frame 0 → this frame
+    <root>/<split>/<sequence>/needle.csv          optional, frame,tip_x,tip_y
+
+Reading validates everything up front; any problem raises :class:`DatasetFormatError` with one line
+naming the file and what was expected.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+FORMAT_VERSION = 1
+REQUIRED_COLUMNS = ("frame", "force_n")
+OPTIONAL_COLUMNS = ("time_s", "probe_x_mm")
+SPLITS = ("train", "val", "test")
+MASK_LABELS = {0: "background", 1: "vein", 2: "artery"}
+
+
+class DatasetFormatError(ValueError):
+    """A dataset on disk does not follow the usflow format; the message names the file."""
+
+
+@dataclass(frozen=True)
+class DatasetInfo:
+    """Contents of ``dataset.json``."""
+
+    image_size: tuple[int, int]  # (H, W)
+    pixel_spacing_mm: float
+    generator: dict | None = None  # {"name", "kind", "seed", ...} when synthetic
+
+    def to_json(self) -> dict:
+        return {
+            "format_version": FORMAT_VERSION,
+            "image_size": list(self.image_size),
+            "pixel_spacing_mm": self.pixel_spacing_mm,
+            "generator": self.generator,
+        }
+
+
+@dataclass(frozen=True)
+class SequenceInfo:
+    """One validated sequence folder: its frame table and which optional parts it has."""
+
+    path: Path
+    split: str
+    frames: np.ndarray  # (N,) int frame indices, in file order
+    force_n: np.ndarray  # (N,) float newtons
+    time_s: np.ndarray | None = None  # (N,)
+    probe_x_mm: np.ndarray | None = None  # (N,)
+    has_masks: bool = False
+    has_flow: bool = False
+    needle_tips: np.ndarray | None = field(default=None, repr=False)  # (N, 2) x, y pixels; NaN where absent
+
+    @property
+    def name(self) -> str:
+        return self.path.name
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    def frame_path(self, i: int) -> Path:
+        return self.path / "frames" / f"{int(self.frames[i]):06d}.png"
+
+    def mask_path(self, i: int) -> Path:
+        return self.path / "masks" / f"{int(self.frames[i]):06d}.png"
+
+    def flow_path(self, i: int) -> Path:
+        return self.path / "flow" / f"{int(self.frames[i]):06d}.npy"
+
+    def load_image(self, i: int) -> np.ndarray:
+        """Frame ``i`` (row index into the table) as float32 ``(H, W)`` in [0, 1]."""
+        return np.asarray(Image.open(self.frame_path(i)), dtype=np.float32) / 255.0
+
+    def load_mask(self, i: int) -> np.ndarray:
+        """Mask ``i`` as uint8 ``(H, W)`` with labels 0/1/2."""
+        return np.asarray(Image.open(self.mask_path(i)), dtype=np.uint8)
+
+    def load_flow(self, i: int) -> np.ndarray:
+        """Ground-truth flow from frame 0 to frame ``i``, float32 ``(H, W, 2)``."""
+        return np.load(self.flow_path(i)).astype(np.float32, copy=False)
+
+
+@dataclass(frozen=True)
+class UltrasoundDataset:
+    """A validated dataset: its info and its sequences by split."""
+
+    root: Path
+    info: DatasetInfo
+    sequences: dict[str, list[SequenceInfo]]
+
+    def split(self, name: str) -> list[SequenceInfo]:
+        if name not in self.sequences:
+            raise DatasetFormatError(
+                f"{self.root}: no split {name!r} (found: {', '.join(sorted(self.sequences)) or 'none'})"
+            )
+        return self.sequences[name]
+
+
+# ----------------------------------------------------------------------------------------- writing
+
+
+def write_dataset_info(root: Path, info: DatasetInfo) -> None:
+    root.mkdir(parents=True, exist_ok=True)
+    (root / "dataset.json").write_text(json.dumps(info.to_json(), indent=2) + "\n")
+
+
+def write_sequence(
+    seq_dir: Path,
+    images: list[np.ndarray],
+    force_n: list[float],
+    *,
+    time_s: list[float] | None = None,
+    probe_x_mm: list[float] | None = None,
+    masks: list[np.ndarray] | None = None,
+    flows: list[np.ndarray] | None = None,
+) -> None:
+    """Write one sequence folder. ``images``/``masks``: uint8 ``(H, W)``; ``flows``: ``(H, W, 2)``."""
+    if seq_dir.exists() and any(seq_dir.iterdir()):
+        raise FileExistsError(f"{seq_dir}: already exists and is not empty; refusing to overwrite it")
+    (seq_dir / "frames").mkdir(parents=True, exist_ok=True)
+    columns = {"frame": list(range(len(images))), "force_n": force_n}
+    if time_s is not None:
+        columns["time_s"] = time_s
+    if probe_x_mm is not None:
+        columns["probe_x_mm"] = probe_x_mm
+    with open(seq_dir / "meta.csv", "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(columns)
+        for row in zip(*columns.values()):
+            writer.writerow([f"{v:.6g}" if isinstance(v, float) else v for v in row])
+    for i, image in enumerate(images):
+        Image.fromarray(np.asarray(image, np.uint8)).save(seq_dir / "frames" / f"{i:06d}.png")
+    if masks is not None:
+        (seq_dir / "masks").mkdir(exist_ok=True)
+        for i, mask in enumerate(masks):
+            Image.fromarray(np.asarray(mask, np.uint8)).save(seq_dir / "masks" / f"{i:06d}.png")
+    if flows is not None:
+        (seq_dir / "flow").mkdir(exist_ok=True)
+        for i, flow in enumerate(flows):
+            np.save(seq_dir / "flow" / f"{i:06d}.npy", np.asarray(flow, np.float32))
+
+
+# ----------------------------------------------------------------------------------------- reading
+
+
+def read_dataset(root: str | Path) -> UltrasoundDataset:
+    """Read and validate a dataset folder; raise :class:`DatasetFormatError` naming the first problem."""
+    root = Path(root)
+    if not root.is_dir():
+        raise DatasetFormatError(f"{root}: dataset folder does not exist")
+    info = _read_info(root / "dataset.json")
+    sequences: dict[str, list[SequenceInfo]] = {}
+    for split_dir in sorted(p for p in root.iterdir() if p.is_dir()):
+        seq_dirs = sorted(p for p in split_dir.iterdir() if p.is_dir())
+        if seq_dirs:
+            sequences[split_dir.name] = [_read_sequence(d, split_dir.name, info) for d in seq_dirs]
+    if not sequences:
+        raise DatasetFormatError(f"{root}: no <split>/<sequence>/ folders found")
+    return UltrasoundDataset(root=root, info=info, sequences=sequences)
+
+
+def _read_info(path: Path) -> DatasetInfo:
+    if not path.is_file():
+        raise DatasetFormatError(f"{path}: missing (expected image_size and pixel_spacing_mm)")
+    try:
+        raw = json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise DatasetFormatError(f"{path}: not valid JSON ({err.msg}, line {err.lineno})") from None
+    size = raw.get("image_size") if isinstance(raw, dict) else None
+    if not (isinstance(size, list) and len(size) == 2 and all(isinstance(s, int) and s > 0 for s in size)):
+        raise DatasetFormatError(f"{path}: 'image_size' must be [H, W] positive integers, got {size!r}")
+    spacing = raw.get("pixel_spacing_mm")
+    if not isinstance(spacing, (int, float)) or not spacing > 0:
+        raise DatasetFormatError(f"{path}: 'pixel_spacing_mm' must be a positive number, got {spacing!r}")
+    return DatasetInfo(image_size=(size[0], size[1]), pixel_spacing_mm=float(spacing), generator=raw.get("generator"))
+
+
+def _read_sequence(seq_dir: Path, split: str, info: DatasetInfo) -> SequenceInfo:
+    columns = _read_meta(seq_dir / "meta.csv")
+    frames = columns["frame"].astype(int)
+    if np.any(frames != columns["frame"]) or np.any(frames < 0) or len(set(frames)) != len(frames):
+        raise DatasetFormatError(f"{seq_dir / 'meta.csv'}: 'frame' must be distinct non-negative integers")
+    seq = SequenceInfo(
+        path=seq_dir,
+        split=split,
+        frames=frames,
+        force_n=columns["force_n"],
+        time_s=columns.get("time_s"),
+        probe_x_mm=columns.get("probe_x_mm"),
+        has_masks=(seq_dir / "masks").is_dir(),
+        has_flow=(seq_dir / "flow").is_dir(),
+        needle_tips=_read_needle(seq_dir / "needle.csv", frames),
+    )
+    h, w = info.image_size
+    for i in range(len(seq)):
+        _check_png(seq.frame_path(i), (h, w))
+        if seq.has_masks:
+            _check_png(seq.mask_path(i), (h, w))
+        if seq.has_flow:
+            _check_flow_file(seq.flow_path(i), (h, w))
+    return seq
+
+
+def _read_meta(path: Path) -> dict[str, np.ndarray]:
+    if not path.is_file():
+        raise DatasetFormatError(f"{path}: missing (expected columns {', '.join(REQUIRED_COLUMNS)})")
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+        header = rows[0].keys() if rows else []
+    missing = [c for c in REQUIRED_COLUMNS if c not in header]
+    if missing:
+        raise DatasetFormatError(f"{path}: missing column(s) {', '.join(missing)} (or no rows)")
+    out = {}
+    for col in REQUIRED_COLUMNS + OPTIONAL_COLUMNS:
+        if col not in header:
+            continue
+        values = []
+        for line, row in enumerate(rows, start=2):
+            try:
+                v = float(row[col])
+            except (TypeError, ValueError):
+                raise DatasetFormatError(f"{path}: line {line}: {col}={row[col]!r} is not a number") from None
+            if not math.isfinite(v):
+                raise DatasetFormatError(f"{path}: line {line}: {col}={row[col]!r} is not finite")
+            values.append(v)
+        out[col] = np.asarray(values, dtype=np.float64)
+    return out
+
+
+def _read_needle(path: Path, frames: np.ndarray) -> np.ndarray | None:
+    if not path.is_file():
+        return None
+    tips = np.full((len(frames), 2), np.nan)
+    index = {int(f): i for i, f in enumerate(frames)}
+    with open(path, newline="") as fh:
+        for line, row in enumerate(csv.DictReader(fh), start=2):
+            try:
+                frame, x, y = int(row["frame"]), float(row["tip_x"]), float(row["tip_y"])
+            except (KeyError, TypeError, ValueError):
+                raise DatasetFormatError(f"{path}: line {line}: expected numeric frame,tip_x,tip_y") from None
+            if frame not in index:
+                raise DatasetFormatError(f"{path}: line {line}: frame {frame} is not in meta.csv")
+            tips[index[frame]] = (x, y)
+    return tips
+
+
+def _check_png(path: Path, size: tuple[int, int]) -> None:
+    if not path.is_file():
+        raise DatasetFormatError(f"{path}: missing (listed in meta.csv)")
+    try:
+        with Image.open(path) as im:
+            mode, (w, h) = im.mode, im.size
+    except OSError:
+        raise DatasetFormatError(f"{path}: not a readable image") from None
+    if mode != "L":
+        raise DatasetFormatError(f"{path}: expected 8-bit grayscale (PNG mode 'L'), got mode {mode!r}")
+    if (h, w) != size:
+        raise DatasetFormatError(f"{path}: image is {h}x{w}, dataset.json says {size[0]}x{size[1]}")
+
+
+def _check_flow_file(path: Path, size: tuple[int, int]) -> None:
+    if not path.is_file():
+        raise DatasetFormatError(f"{path}: missing (flow/ exists, so every frame needs one)")
+    try:
+        arr = np.load(path, mmap_mode="r")
+    except (OSError, ValueError):
+        raise DatasetFormatError(f"{path}: not a readable .npy file") from None
+    if arr.shape != (*size, 2) or arr.dtype != np.float32:
+        raise DatasetFormatError(f"{path}: expected float32 {(*size, 2)}, got {arr.dtype} {arr.shape}")

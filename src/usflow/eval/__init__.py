@@ -1,0 +1,1 @@
+"""Metrics, thesis experiments, tables and figures."""

@@ -1,0 +1,79 @@
+"""Per-pair registration metrics, batched: image similarity, ground-truth error, folding, mask overlap.
+
+All functions take torch batches: images ``(B, 1, H, W)`` in [0, 1], flows ``(B, 2, H, W)`` (project
+convention, :mod:`usflow.flow`), masks ``(B, H, W)`` int labels; they return ``(B,)`` tensors.
+"""
+
+from __future__ import annotations
+
+import torch
+from pytorch_msssim import ssim as _ssim
+
+from usflow.flow import identity_grid, jacobian_determinant, warp
+
+SSIM_WIN = 11
+
+
+def ssim(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """SSIM per image (Gaussian window 11, σ 1.5, data range 1): ``(B, 1, H, W)`` × 2 → ``(B,)``."""
+    if min(a.shape[-2:]) < SSIM_WIN:
+        raise ValueError(f"ssim: images must be at least {SSIM_WIN} px per side, got {tuple(a.shape[-2:])}")
+    return _ssim(a.float(), b.float(), data_range=1.0, size_average=False, win_size=SSIM_WIN)
+
+
+def source_inside(flow: torch.Tensor) -> torch.Tensor:
+    """``(B, H, W)`` bool: pixels whose source ``x + flow(x)`` lies inside the image.
+
+    Tissue that entered the field of view (from below under compression, from the side when
+    scanning) has no counterpart in the reference image; ground-truth errors exclude it.
+    """
+    _, _, h, w = flow.shape
+    src = identity_grid(h, w, device=flow.device, dtype=flow.dtype)[None] + flow
+    return (src[:, 0] >= 0) & (src[:, 0] <= w - 1) & (src[:, 1] >= 0) & (src[:, 1] <= h - 1)
+
+
+def end_point_error(flow: torch.Tensor, gt: torch.Tensor, region: torch.Tensor | None = None) -> torch.Tensor:
+    """Mean ‖flow − gt‖ per pair over ``region`` ``(B, H, W)`` bool (all pixels if None); NaN if empty."""
+    err = torch.linalg.vector_norm(flow - gt, dim=1)
+    region = torch.ones_like(err, dtype=torch.bool) if region is None else region
+    count = region.sum(dim=(1, 2))
+    total = (err * region).sum(dim=(1, 2))
+    return torch.where(count > 0, total / count.clamp(min=1), torch.full_like(total, float("nan")))
+
+
+def folding_percent(flow: torch.Tensor) -> torch.Tensor:
+    """Percentage of pixels with non-positive Jacobian determinant, per pair."""
+    return (jacobian_determinant(flow) <= 0).float().mean(dim=(1, 2)) * 100.0
+
+
+def vessel_iou(mask_reference: torch.Tensor, mask_deformed: torch.Tensor, flow: torch.Tensor) -> torch.Tensor:
+    """IoU of the reference vessel mask warped by ``flow`` (nearest) with the deformed mask.
+
+    Labels > 0 (vein and artery) together; NaN for a pair with no vessel in either mask.
+    """
+    warped = warp(mask_reference[:, None].float(), flow, mode="nearest")[:, 0] > 0
+    truth = mask_deformed > 0
+    inter = (warped & truth).sum(dim=(1, 2)).float()
+    union = (warped | truth).sum(dim=(1, 2)).float()
+    return torch.where(union > 0, inter / union.clamp(min=1), torch.full_like(union, float("nan")))
+
+
+def registration_metrics(batch: dict, flow: torch.Tensor) -> dict[str, torch.Tensor]:
+    """Every metric a batch allows, per pair.
+
+    ``batch``: ``reference``, ``deformed`` and optionally ``flow`` (ground truth), ``mask_reference``,
+    ``mask_deformed`` (as produced by :class:`usflow.data.datasets.ForcePairDataset`).
+    Returns ``ssim`` (reconstruction I'_d = warp(I_r, u) vs I_d), ``folding_pct``, and with ground truth
+    ``epe`` (pixels whose true source is inside the image) and ``epe_vessel``; with masks ``vessel_iou``.
+    """
+    reconstructed = warp(batch["reference"], flow)
+    out = {"ssim": ssim(reconstructed, batch["deformed"]), "folding_pct": folding_percent(flow)}
+    if "flow" in batch:
+        gt = batch["flow"]
+        inside = source_inside(gt)
+        out["epe"] = end_point_error(flow, gt, inside)
+        if "mask_deformed" in batch:
+            out["epe_vessel"] = end_point_error(flow, gt, inside & (batch["mask_deformed"] > 0))
+    if "mask_reference" in batch and "mask_deformed" in batch:
+        out["vessel_iou"] = vessel_iou(batch["mask_reference"], batch["mask_deformed"], flow)
+    return out

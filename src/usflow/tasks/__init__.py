@@ -1,0 +1,1 @@
+"""LightningModules (training logic, logging) and their callbacks."""

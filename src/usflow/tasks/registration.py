@@ -1,0 +1,104 @@
+"""Registration as a LightningModule: any :class:`~usflow.baselines.base.Registrar`, trained or not.
+
+Training needs a ``loss``: a module called as ``loss(net=net, batch=batch)`` returning a dict of
+scalar tensors with at least ``"loss"`` (the unsupervised losses of U-RAFT follow this contract).
+Validation and test compute :func:`usflow.eval.metrics.registration_metrics` for every pair;
+test results per test set are kept in :attr:`RegistrationTask.test_results` for tables.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+from typing import Callable
+
+import lightning as L
+import numpy as np
+import torch
+from torch import nn
+
+from usflow.baselines.base import Registrar
+from usflow.eval.metrics import registration_metrics
+
+
+class RegistrationTask(L.LightningModule):
+    """``net(deformed, reference) → flow`` with metrics, logging and (optional) training."""
+
+    def __init__(
+        self,
+        net: Registrar,
+        *,
+        name: str,
+        loss: nn.Module | None = None,
+        optimizer: Callable | None = None,
+        scheduler: Callable | None = None,
+    ):
+        super().__init__()
+        self.net = net
+        self.name = name
+        self.loss = loss
+        self.optimizer_factory = optimizer
+        self.scheduler_factory = scheduler
+        self.save_hyperparameters(ignore=["net", "loss"])
+        self.test_results: dict[str, dict[str, list[float]]] = {}
+        self._test_values: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
+
+    def forward(self, deformed: torch.Tensor, reference: torch.Tensor) -> torch.Tensor:
+        return self.net(deformed, reference)
+
+    # ---------------------------------------------------------------------------------- training
+
+    def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
+        if self.loss is None:
+            raise RuntimeError(f"model {self.name!r}: training needs a loss (set loss=...)")
+        terms = self.loss(net=self.net, batch=batch)
+        self.log_dict({f"train/{k}": v.detach() for k, v in terms.items()}, prog_bar=True, batch_size=len(batch["deformed"]))
+        return terms["loss"]
+
+    def configure_optimizers(self):
+        if not self.net.trainable:
+            return None
+        if self.optimizer_factory is None:
+            raise RuntimeError(f"model {self.name!r} has trainable parameters but no optimizer configured")
+        optimizer = self.optimizer_factory(params=[p for p in self.parameters() if p.requires_grad])
+        if self.scheduler_factory is None:
+            return optimizer
+        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": self.scheduler_factory(optimizer=optimizer), "interval": "step"}}
+
+    # -------------------------------------------------------------------------------- evaluation
+
+    def validation_step(self, batch: dict, batch_idx: int) -> dict:
+        flow = self(batch["deformed"], batch["reference"])
+        metrics = registration_metrics(batch, flow)
+        self.log_dict(
+            {f"val/{k}": _nanmean(v) for k, v in metrics.items()}, prog_bar=True, batch_size=len(flow)
+        )
+        return {"flow": flow}
+
+    def test_step(self, batch: dict, batch_idx: int, dataloader_idx: int = 0) -> dict:
+        start = time.perf_counter()
+        flow = self(batch["deformed"], batch["reference"])
+        elapsed_ms = (time.perf_counter() - start) * 1000.0 / len(flow)
+        values = self._test_values[self._test_set_name(dataloader_idx)]
+        for key, v in registration_metrics(batch, flow).items():
+            values[key].extend(v.detach().cpu().tolist())
+        values["ms_per_pair"].extend([elapsed_ms] * len(flow))
+        return {"flow": flow}
+
+    def on_test_epoch_start(self) -> None:
+        self._test_values.clear()
+
+    def on_test_epoch_end(self) -> None:
+        self.test_results = {name: dict(values) for name, values in self._test_values.items()}
+        for name, values in self.test_results.items():
+            for key, v in values.items():
+                self.log(f"test/{name}/{key}", float(np.nanmean(v)), add_dataloader_idx=False)
+
+    def _test_set_name(self, dataloader_idx: int) -> str:
+        names = getattr(self.trainer.datamodule, "test_set_names", None) if self._trainer else None
+        return names[dataloader_idx] if names else f"test_{dataloader_idx}"
+
+
+def _nanmean(v: torch.Tensor) -> torch.Tensor:
+    finite = v[~torch.isnan(v)]
+    return finite.mean() if finite.numel() else torch.tensor(float("nan"))

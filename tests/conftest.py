@@ -1,0 +1,49 @@
+"""Shared fixtures: a tiny dataset in the usflow format with exact ground truth (no simulator needed)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.ndimage import gaussian_filter
+
+from usflow.data.format import DatasetInfo, write_dataset_info, write_sequence
+from usflow.flow import warp
+
+TINY_SIZE = 64
+TINY_FORCES = [2.0, 4.0, 6.0, 8.0, 10.0, 12.0]
+
+
+def smooth_field(size: int, rng: np.random.Generator, amplitude: float) -> np.ndarray:
+    """A smooth random displacement field ``(H, W, 2)`` with max |u| ≈ ``amplitude`` px."""
+    field = gaussian_filter(rng.standard_normal((size, size, 2)), sigma=(size / 6, size / 6, 0))
+    return (field / np.abs(field).max() * amplitude).astype(np.float32)
+
+
+def write_tiny_dataset(root, *, n_sequences: int = 4, size: int = TINY_SIZE, seed: int = 0):
+    """Sequences whose frame k is the reference warped by ``(force_k - 2) / 10 ·`` a smooth field."""
+    rng = np.random.default_rng(seed)
+    write_dataset_info(root, DatasetInfo(image_size=(size, size), pixel_spacing_mm=0.2, generator={"name": "tests"}))
+    splits = ["train"] * (n_sequences - 2) + ["val", "test"]
+    yy, xx = np.mgrid[0:size, 0:size]
+    for i, split in enumerate(splits):
+        reference = gaussian_filter(rng.random((size, size)), 1.5)
+        reference = (reference - reference.min()) / np.ptp(reference)
+        disk = ((yy - size / 2) ** 2 + (xx - size / 2) ** 2 < (size / 5) ** 2).astype(np.uint8)
+        field = smooth_field(size, rng, amplitude=3.0)
+        flows = [field * (f - TINY_FORCES[0]) / 10.0 for f in TINY_FORCES]
+        images = [np.clip(warp(reference, u) * 255, 0, 255).round().astype(np.uint8) for u in flows]
+        masks = [warp(disk, u, mode="nearest") for u in flows]
+        write_sequence(
+            root / split / f"seq_{i:02d}",
+            images,
+            TINY_FORCES,
+            time_s=[0.1 * k for k in range(len(TINY_FORCES))],
+            masks=masks,
+            flows=flows,
+        )
+    return root
+
+
+@pytest.fixture
+def tiny_dataset(tmp_path):
+    return write_tiny_dataset(tmp_path / "tiny")
