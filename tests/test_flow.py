@@ -115,3 +115,13 @@ def test_relative_flow_inverts_compose():
     v = relative_flow(a, b)
     inner = (slice(4, -4), slice(4, -4))
     assert np.abs(v - v_true)[inner].max() < 0.02
+
+
+def test_flow_colors_share_one_scale():
+    small = np.zeros((4, 4, 2), np.float32)
+    small[..., 0] = 1.0
+    alone = flow_to_color(small)
+    with_big, _ = flow_to_color(small, small * 10)
+    assert alone.shape == (4, 4, 3)
+    # alone, the flow is the saturated maximum; next to a 10x larger flow it is paler (closer to white)
+    assert with_big.astype(int).sum() > alone.astype(int).sum()

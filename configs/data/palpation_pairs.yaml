@@ -7,5 +7,5 @@ _target_: usflow.data.datamodules.RegistrationDataModule
 train_pairs: {reference_force_n: 2.0, deformed_force_n: [3.0, 22.0], tolerance_n: 1.0}
 val_pairs: {reference_force_n: 2.0, deformed_force_n: 10.0, tolerance_n: 1.0}
 test_pair_sets:
-  2N_to_10N: {reference_force_n: 2.0, deformed_force_n: 10.0, tolerance_n: 1.0}
-  2N_to_22N: {reference_force_n: 2.0, deformed_force_n: 22.0, tolerance_n: 1.0}
+  pairs_2N_10N: {reference_force_n: 2.0, deformed_force_n: 10.0, tolerance_n: 1.0}
+  pairs_2N_22N: {reference_force_n: 2.0, deformed_force_n: 22.0, tolerance_n: 1.0}

@@ -171,13 +171,19 @@ def jacobian_determinant(flow):
     return det if flow.ndim == 4 else det[0]
 
 
-def flow_to_color(flow) -> np.ndarray:
-    """Colour image ``(H, W, 3)`` uint8 of a flow (torchvision's ``flow_to_image`` colour wheel)."""
+def flow_to_color(*flows) -> np.ndarray | tuple[np.ndarray, ...]:
+    """Colour images ``(H, W, 3)`` uint8 of flows (torchvision's ``flow_to_image`` colour wheel).
+
+    Several flows (numpy ``(H, W, 2)`` or torch ``(2, H, W)``) share one normalisation, so their
+    colours compare; one flow gives one image, several a tuple.
+    """
     from torchvision.utils import flow_to_image
 
-    f = flow_to_torch(flow) if isinstance(flow, np.ndarray) else flow
-    f = f if f.ndim == 4 else f[None]
-    return flow_to_image(f.float())[0].permute(1, 2, 0).numpy()
+    tensors = [flow_to_torch(f) if isinstance(f, np.ndarray) else f.detach().float().cpu() for f in flows]
+    widths = [t.shape[-1] for t in tensors]
+    joint = flow_to_image(torch.cat(tensors, dim=-1)).permute(1, 2, 0).numpy()
+    images = tuple(np.split(joint, np.cumsum(widths)[:-1], axis=1))
+    return images[0] if len(images) == 1 else images
 
 
 def _check_numpy_flow(flow: np.ndarray, name: str, allow_batch: bool = False) -> None:

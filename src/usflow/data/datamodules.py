@@ -89,7 +89,7 @@ class RegistrationDataModule(UltrasoundDataModule):
     """Image pairs chosen by force.
 
     ``train_pairs`` / ``val_pairs``: :class:`PairSpec` kwargs. ``test_pair_sets``: named PairSpecs, one
-    test dataloader each (e.g. ``2N_to_10N`` and the harder ``2N_to_22N``); ``test_set_names`` lists them.
+    test dataloader each (e.g. ``pairs_2N_10N`` and the harder ``pairs_2N_22N``); ``test_set_names`` lists them.
     """
 
     def __init__(
@@ -104,7 +104,7 @@ class RegistrationDataModule(UltrasoundDataModule):
         super().__init__(root, **kwargs)
         self.train_spec = PairSpec(**_plain(train_pairs or {"deformed_force_n": (4.0, 22.0)}))
         self.val_spec = PairSpec(**_plain(val_pairs or {}))
-        sets = test_pair_sets or {"2N_to_10N": {}, "2N_to_22N": {"deformed_force_n": 22.0}}
+        sets = test_pair_sets or {"pairs_2N_10N": {}, "pairs_2N_22N": {"deformed_force_n": 22.0}}
         self.test_specs = {name: PairSpec(**_plain(spec)) for name, spec in sets.items()}
 
     @property

@@ -28,15 +28,16 @@ def registration_panel(
     h, w = deformed.shape
     step = quiver_step or max(h // 16, 1)
     reconstructed = warp(reference.astype(np.float32), flow)
+    colours = flow_to_color(flow, gt_flow) if gt_flow is not None else (flow_to_color(flow),)
     panels = [
         ("reference $I_r$", reference, "gray"),
         ("deformed $I_d$ + flow", deformed, "gray"),
         ("reconstructed $I'_d$", reconstructed, "gray"),
         ("$|I_d - I'_d|$", np.abs(deformed - reconstructed), "magma"),
-        ("flow (colour)", flow_to_color(flow), None),
+        ("flow (colour)", colours[0], None),
     ]
     if gt_flow is not None:
-        panels.append(("ground truth (colour)", flow_to_color(gt_flow), None))
+        panels.append(("ground truth (colour, same scale)", colours[1], None))
     fig, axes = plt.subplots(1, len(panels), figsize=(2.6 * len(panels), 2.9))
     for ax, (label, img, cmap) in zip(axes, panels):
         ax.imshow(img, cmap=cmap, vmin=0 if cmap else None, vmax=1 if cmap == "gray" else None)

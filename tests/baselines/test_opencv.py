@@ -1,0 +1,33 @@
+"""Classical baselines recover a known smooth deformation in the project's convention."""
+
+import numpy as np
+import pytest
+import torch
+from scipy.ndimage import gaussian_filter
+
+from usflow.baselines import DISRegistrar, FarnebackRegistrar, IdentityRegistrar
+from usflow.flow import flow_to_numpy, warp
+
+from ..conftest import smooth_field
+
+
+@pytest.mark.parametrize("registrar", [FarnebackRegistrar(), DISRegistrar()], ids=["farneback", "dis"])
+def test_recovers_smooth_deformation(registrar):
+    rng = np.random.default_rng(4)
+    ref = gaussian_filter(rng.random((96, 96)), 1.5)
+    ref = ((ref - ref.min()) / np.ptp(ref)).astype(np.float32)
+    gt = smooth_field(96, rng, amplitude=3.0)
+    deformed = warp(ref, gt)
+    flow = flow_to_numpy(registrar(torch.from_numpy(deformed)[None, None], torch.from_numpy(ref)[None, None]))[0]
+    inner = (slice(8, -8), slice(8, -8))
+    err = np.linalg.norm(flow - gt, axis=-1)[inner].mean()
+    identity_err = np.linalg.norm(gt, axis=-1)[inner].mean()
+    assert err < 0.25 * identity_err
+
+
+def test_identity_is_zero_and_bad_presets_fail():
+    assert not IdentityRegistrar()(torch.rand(2, 1, 16, 16), torch.rand(2, 1, 16, 16)).any()
+    with pytest.raises(ValueError, match="preset"):
+        DISRegistrar(preset="slowest")
+    with pytest.raises(ValueError, match="poly_n"):
+        FarnebackRegistrar(poly_n=9)

@@ -1,0 +1,84 @@
+"""train.py / eval.py / generate.py configs composed with Hydra's compose API and run end to end."""
+
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import open_dict
+
+from usflow.cli.evaluate import evaluate
+from usflow.cli.train import train
+
+CONFIGS = str(Path(__file__).resolve().parents[1] / "configs")
+
+
+TINY_PAIRS = "data.test_pair_sets.pairs_2N_22N.deformed_force_n=12.0"  # the tiny dataset stops at 12 N
+
+
+def _compose(name: str, overrides: list[str], out_dir: Path):
+    with initialize_config_dir(config_dir=CONFIGS, version_base="1.3"):
+        cfg = compose(config_name=name, overrides=overrides, return_hydra_config=True)
+    HydraConfig().set_config(cfg)
+    with open_dict(cfg):
+        cfg.paths.output_dir = str(out_dir)
+        del cfg.hydra
+    return cfg
+
+
+@pytest.mark.parametrize("name", ["train", "eval", "generate"])
+def test_configs_compose_with_defaults(name, tmp_path):
+    overrides = ["out_dir=x"] if name == "generate" else []
+    cfg = _compose(name, overrides, tmp_path)
+    assert cfg.paths.data_dir.endswith("data")
+    if name != "generate":
+        assert cfg.data.default_root.endswith("phantom_palpation_n30_256px_seed0")
+        assert cfg.data.default_dataset.kind == "palpation"
+
+
+@pytest.mark.parametrize("data", ["palpation_pairs", "scanning_pairs", "palpation_sequences", "segmentation"])
+def test_every_datamodule_config_instantiates(data, tmp_path):
+    from hydra.utils import instantiate
+
+    cfg = _compose("train", [f"data={data}"], tmp_path)
+    dm = instantiate(cfg.data)
+    assert dm.default_dataset["kind"] in ("palpation", "scanning") and dm.root is None
+
+
+def test_train_farneback_on_a_dataset_writes_table_and_figures(tiny_dataset, tmp_path):
+    out = tmp_path / "run"
+    cfg = _compose("train", [f"data.root={tiny_dataset}", TINY_PAIRS, "logger=csv", "data.batch_size=2"], out)
+    metrics = train(cfg)
+    assert metrics["val/ssim"] > 0.5
+    table = (out / "results.md").read_text()
+    assert "farneback" in table and "pairs_2N_10N" in table and "EPE px" in table
+    assert (out / "results.csv").is_file() and (out / "config.yaml").is_file()
+    assert sorted(p.name for p in (out / "figures").glob("*.png"))[:1] == ["farneback_pairs_2N_10N_0.png"]
+    # the registration beats doing nothing on the exact ground truth
+    assert metrics["test/pairs_2N_10N/epe"] < 0.5 * _identity_epe(tiny_dataset)
+
+
+def _identity_epe(root):
+    from usflow.data.datasets import ForcePairDataset, PairSpec
+    from usflow.data.format import read_dataset
+
+    item = ForcePairDataset(read_dataset(root).split("test"), PairSpec(2.0, 10.0))[0]
+    return float(item["flow"].norm(dim=0).mean())
+
+
+def test_eval_compares_methods_in_one_table(tiny_dataset, tmp_path):
+    out = tmp_path / "eval"
+    cfg = _compose("eval", [f"data.root={tiny_dataset}", TINY_PAIRS], out)
+    rows = evaluate(cfg)
+    by = {(r["method"], r["pair_set"]): r for r in rows}
+    assert set(m for m, _ in by) == {"farneback", "dis", "identity"}
+    assert by[("identity", "pairs_2N_10N")]["folding_pct"] == 0.0
+    assert by[("farneback", "pairs_2N_10N")]["epe"] < by[("identity", "pairs_2N_10N")]["epe"]
+    assert by[("farneback", "pairs_2N_10N")]["ssim"] > by[("identity", "pairs_2N_10N")]["ssim"]
+    assert (out / "registration.md").is_file() and (out / "registration.csv").is_file()
+
+
+def test_eval_rejects_unknown_task(tmp_path):
+    cfg = _compose("eval", ["task=segmentation"], tmp_path)
+    with pytest.raises(ValueError, match="task='segmentation': expected one of registration"):
+        evaluate(cfg)
