@@ -17,6 +17,7 @@ install: $(STAMP)
 
 demo: $(STAMP)
 	$(PY) train.py experiment=demo
+	$(PY) eval.py
 
 test: $(STAMP)
 	$(PY) -m pytest -q
