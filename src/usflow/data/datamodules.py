@@ -99,9 +99,11 @@ class RegistrationDataModule(UltrasoundDataModule):
         train_pairs: dict | None = None,
         val_pairs: dict | None = None,
         test_pair_sets: dict[str, dict] | None = None,
+        feature_radius: int | None = None,
         **kwargs,
     ):
         super().__init__(root, **kwargs)
+        self.feature_radius = feature_radius
         self.train_spec = PairSpec(**_plain(train_pairs or {"deformed_force_n": (4.0, 22.0)}))
         self.val_spec = PairSpec(**_plain(val_pairs or {}))
         sets = test_pair_sets or {"pairs_2N_10N": {}, "pairs_2N_22N": {"deformed_force_n": 22.0}}
@@ -113,12 +115,15 @@ class RegistrationDataModule(UltrasoundDataModule):
 
     def build(self, split: str) -> Dataset:
         spec = {"train": self.train_spec, "val": self.val_spec}[split]
-        return ForcePairDataset(self.dataset.split(split), spec)
+        return ForcePairDataset(self.dataset.split(split), spec, feature_radius=self.feature_radius)
 
     def test_dataloader(self) -> list[DataLoader]:
         self.setup()
         test = self.dataset.split("test")
-        return [self._loader(ForcePairDataset(test, spec), shuffle=False) for spec in self.test_specs.values()]
+        return [
+            self._loader(ForcePairDataset(test, spec, feature_radius=self.feature_radius), shuffle=False)
+            for spec in self.test_specs.values()
+        ]
 
 
 class ForceSequenceDataModule(UltrasoundDataModule):

@@ -18,6 +18,7 @@ import torch
 from torch.utils.data import Dataset
 
 from usflow.data.format import SequenceInfo
+from usflow.data.sift import sift_feature_map
 from usflow.flow import flow_to_torch, relative_flow
 
 
@@ -71,12 +72,14 @@ class ForcePairDataset(Dataset):
 
     Each item: ``reference``, ``deformed`` ``(1, H, W)``; ``force_reference``, ``force_deformed``
     (newtons); ``sequence`` (name); when every sequence has them, ``mask_reference``,
-    ``mask_deformed`` ``(H, W)`` int64 and ``flow`` ``(2, H, W)`` ground truth reference → deformed.
+    ``mask_deformed`` ``(H, W)`` int64 and ``flow`` ``(2, H, W)`` ground truth reference → deformed;
+    with ``feature_radius``, SIFT maps ``features_reference`` / ``features_deformed`` ``(1, H, W)``.
     """
 
-    def __init__(self, sequences: list[SequenceInfo], spec: PairSpec):
+    def __init__(self, sequences: list[SequenceInfo], spec: PairSpec, *, feature_radius: int | None = None):
         self.sequences = sequences
         self.spec = spec
+        self.feature_radius = feature_radius
         self.pairs = [(s, r, d) for s, seq in enumerate(sequences) for r, d in select_pairs(seq, spec)]
         if not self.pairs:
             forces = sorted({round(float(f), 1) for seq in sequences for f in seq.force_n})
@@ -100,6 +103,10 @@ class ForcePairDataset(Dataset):
             "force_deformed": torch.tensor(seq.force_n[d], dtype=torch.float32),
             "sequence": seq.name,
         }
+        if self.feature_radius:
+            for key in ("reference", "deformed"):
+                fmap = sift_feature_map(item[key][0].numpy(), radius=self.feature_radius)
+                item[f"features_{key}"] = torch.from_numpy(fmap)[None]
         if self.has_masks:
             item["mask_reference"] = torch.from_numpy(seq.load_mask(r).astype(np.int64))
             item["mask_deformed"] = torch.from_numpy(seq.load_mask(d).astype(np.int64))

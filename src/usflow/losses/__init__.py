@@ -1,0 +1,1 @@
+"""Losses: image similarity, flow smoothness, and the unsupervised registration losses of U-RAFT."""

@@ -1,0 +1,85 @@
+"""Unsupervised registration losses of U-RAFT (thesis Eqs 4.1–4.4), for any iterative flow network.
+
+``L_us(I_d, I'_d, u) = β (1 − MS-SSIM(I_d, I'_d)) + (1 − β) L_smooth(u)``, ``I'_d = warp(I_r, u)``,
+``u = net(I_d, I_r)`` (Eq 4.1–4.2).
+``cyclic`` (Eq 4.3) adds ``L_us(I_r, I'_r, u_rd')`` with ``u_rd' = net(I_r, I'_d)``, ``I'_r = warp(I'_d, u_rd')``.
+``fa_cyclic`` (Eq 4.4) is the cyclic loss on images multiplied by SIFT feature maps (``features_reference``
+/ ``features_deformed`` in the batch, computed by the data pipeline): I_d and I'_d use the deformed
+image's map, I_r and I'_r the reference's.
+
+Every iteration's flow is scored, weighted by ``γ^(N−1−i)`` (RAFT's sequence loss), normalised so the
+weights sum to 1.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from usflow.flow import warp
+from usflow.losses.similarity import ms_ssim_loss
+from usflow.losses.smoothness import second_order_smoothness
+
+KINDS = ("us", "cyclic", "fa_cyclic")
+
+
+class UnsupervisedRegistrationLoss(nn.Module):
+    """``loss(net=..., batch=...)`` → ``{"loss", "similarity", "smoothness"[, "cycle"]}`` (scalars).
+
+    ``net`` must offer ``iterations(deformed, reference) → list of (B, 2, H, W)`` (e.g.
+    :class:`usflow.models.raft.RAFTRegistrar`); a plain registrar is treated as one iteration.
+    """
+
+    def __init__(self, *, kind: str = "us", beta: float = 0.85, gamma: float = 0.8):
+        super().__init__()
+        if kind not in KINDS:
+            raise ValueError(f"kind: expected one of {', '.join(KINDS)}, got {kind!r}")
+        if not 0.0 <= beta <= 1.0:
+            raise ValueError(f"beta: expected a weight in [0, 1], got {beta}")
+        if not 0.0 < gamma <= 1.0:
+            raise ValueError(f"gamma: expected a decay in (0, 1], got {gamma}")
+        self.kind, self.beta, self.gamma = kind, beta, gamma
+
+    def forward(self, *, net, batch: dict) -> dict[str, torch.Tensor]:
+        i_d, i_r = batch["deformed"], batch["reference"]
+        m_d, m_r = self._feature_maps(batch)
+        flows_dr = _iterations(net, i_d, i_r)
+        forward_terms = self._sequence(i_d, i_r, flows_dr, m_d)
+        out = {"similarity": forward_terms[0], "smoothness": forward_terms[1]}
+        out["loss"] = self.beta * forward_terms[0] + (1 - self.beta) * forward_terms[1]
+        if self.kind != "us":
+            reconstructed_d = warp(i_r, flows_dr[-1])
+            flows_rd = _iterations(net, i_r, reconstructed_d)
+            sim, smooth = self._sequence(i_r, reconstructed_d, flows_rd, m_r)
+            out["cycle"] = self.beta * sim + (1 - self.beta) * smooth
+            out["loss"] = out["loss"] + out["cycle"]
+        return out
+
+    def _sequence(self, target, source, flows, feature_map):
+        """Weighted over iterations: (1 − MS-SSIM(target·M, warp(source, u)·M), L_smooth(u))."""
+        n = len(flows)
+        weights = torch.tensor([self.gamma ** (n - 1 - i) for i in range(n)])
+        weights = weights / weights.sum()
+        similarity = smoothness = 0.0
+        for w, flow in zip(weights, flows):
+            reconstructed = warp(source, flow)
+            if feature_map is not None:
+                reconstructed, masked_target = reconstructed * feature_map, target * feature_map
+            else:
+                masked_target = target
+            similarity = similarity + w * ms_ssim_loss(masked_target, reconstructed)
+            smoothness = smoothness + w * second_order_smoothness(flow)
+        return similarity, smoothness
+
+    def _feature_maps(self, batch):
+        if self.kind != "fa_cyclic":
+            return None, None
+        if "features_deformed" not in batch or "features_reference" not in batch:
+            raise KeyError("fa_cyclic loss needs SIFT feature maps in the batch: set data.feature_radius (e.g. 8)")
+        return batch["features_deformed"], batch["features_reference"]
+
+
+def _iterations(net, deformed, reference) -> list[torch.Tensor]:
+    if hasattr(net, "iterations"):
+        return net.iterations(deformed, reference)
+    return [net(deformed, reference)]

@@ -1,0 +1,1 @@
+"""Network architectures only (RAFT wrapper; later FlowNet, PhyDNet cells, Phy-UGen, U-Net)."""

@@ -1,0 +1,130 @@
+"""RAFT (torchvision) as a registrar for grayscale ultrasound, with a warm start (``flow_init``).
+
+torchvision's modules are reused as they are (feature/context encoders, correlation pyramid, update
+block, mask predictor); only the iteration loop is re-composed so it can start from a given flow,
+which torchvision's own ``forward`` cannot. Inside the wrapper, grayscale ``[0, 1]`` images become
+3-channel ``[-1, 1]``, and inputs are padded (replicate) to multiples of 8 and at least
+``min_size`` px (RAFT gives NaNs on very small inputs); flows are cropped back.
+
+RAFT's ``flow(image1=I_d, image2=I_r)`` satisfies ``I_d(x) ≈ I_r(x + u(x))``: the project convention.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+import torch.nn.functional as F
+from torchvision.models.optical_flow import raft_large, raft_small
+from torchvision.models.optical_flow._utils import make_coords_grid, upsample_flow
+
+from usflow.baselines.base import Registrar
+
+VARIANTS = {"raft_small": raft_small, "raft_large": raft_large}
+
+
+class RAFTRegistrar(Registrar):
+    """``forward(deformed, reference, flow_init=None)`` → final flow ``(B, 2, H, W)``;
+    :meth:`iterations` → the flow of every update iteration (for sequence losses)."""
+
+    def __init__(self, *, variant: str = "raft_small", pretrained: str | None = None, num_iters: int = 12, min_size: int = 128):
+        super().__init__()
+        if variant not in VARIANTS:
+            raise ValueError(f"variant: expected one of {', '.join(VARIANTS)}, got {variant!r}")
+        if num_iters < 1:
+            raise ValueError(f"num_iters: expected >= 1, got {num_iters}")
+        self.variant = variant
+        self.num_iters = num_iters
+        self.min_size = min_size
+        self.raft = VARIANTS[variant](weights=None, progress=False)
+        if pretrained:
+            load_raft_weights(self.raft, pretrained, variant)
+
+    def forward(self, deformed: torch.Tensor, reference: torch.Tensor, flow_init: torch.Tensor | None = None) -> torch.Tensor:
+        return self.iterations(deformed, reference, flow_init=flow_init)[-1]
+
+    def iterations(
+        self,
+        deformed: torch.Tensor,
+        reference: torch.Tensor,
+        *,
+        num_iters: int | None = None,
+        flow_init: torch.Tensor | None = None,
+    ) -> list[torch.Tensor]:
+        """Flows ``(B, 2, H, W)`` after each of ``num_iters`` updates, optionally from ``flow_init`` ``(B, 2, H, W)``."""
+        if deformed.ndim != 4 or deformed.shape[1] != 1 or deformed.shape != reference.shape:
+            raise ValueError(
+                f"RAFTRegistrar: expected deformed and reference (B, 1, H, W) of one shape, "
+                f"got {tuple(deformed.shape)} and {tuple(reference.shape)}"
+            )
+        if flow_init is not None and flow_init.shape != (deformed.shape[0], 2, *deformed.shape[-2:]):
+            raise ValueError(f"flow_init: expected {(deformed.shape[0], 2, *deformed.shape[-2:])}, got {tuple(flow_init.shape)}")
+        h, w = deformed.shape[-2:]
+        pad = _padding(h, w, self.min_size)
+        image1 = _to_raft_input(deformed, pad)
+        image2 = _to_raft_input(reference, pad)
+        init = F.pad(flow_init, pad, mode="replicate") if flow_init is not None else None
+        flows = self._refine(image1, image2, num_iters or self.num_iters, init)
+        left, _, top, _ = pad
+        return [f[..., top : top + h, left : left + w] for f in flows]
+
+    def _refine(self, image1: torch.Tensor, image2: torch.Tensor, num_iters: int, flow_init: torch.Tensor | None) -> list[torch.Tensor]:
+        """torchvision RAFT's forward, with coordinates starting at ``coords0 + flow_init / 8``."""
+        raft = self.raft
+        b, _, h, w = image1.shape
+        fmap1, fmap2 = torch.chunk(raft.feature_encoder(torch.cat([image1, image2], dim=0)), chunks=2, dim=0)
+        raft.corr_block.build_pyramid(fmap1, fmap2)
+        context_out = raft.context_encoder(image1)
+        hidden_size = raft.update_block.hidden_state_size
+        hidden_state, context = torch.split(context_out, [hidden_size, context_out.shape[1] - hidden_size], dim=1)
+        hidden_state, context = torch.tanh(hidden_state), F.relu(context)
+        coords0 = make_coords_grid(b, h // 8, w // 8).to(fmap1.device)
+        coords1 = coords0.clone()
+        if flow_init is not None:
+            coords1 = coords1 + F.interpolate(flow_init, size=(h // 8, w // 8), mode="bilinear", align_corners=False) / 8.0
+        flows = []
+        for _ in range(num_iters):
+            coords1 = coords1.detach()  # as in RAFT: no gradient through the coordinate branch
+            corr = raft.corr_block.index_pyramid(centroids_coords=coords1)
+            hidden_state, delta = raft.update_block(hidden_state, context, corr, coords1 - coords0)
+            coords1 = coords1 + delta
+            up_mask = None if raft.mask_predictor is None else raft.mask_predictor(hidden_state)
+            flows.append(upsample_flow(flow=coords1 - coords0, up_mask=up_mask))
+        return flows
+
+
+def load_raft_weights(raft: torch.nn.Module, path: str | Path, variant: str) -> None:
+    """Load a torchvision RAFT state dict from a local file (never a download); clear errors otherwise."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"model.pretrained={path}: no such file (a torchvision {variant} state dict, e.g. raft_large_C_T_SKHT_K)")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # torch raises several types for a corrupt or foreign file
+        raise ValueError(f"model.pretrained={path}: not a readable torch state dict ({type(err).__name__})") from None
+    state = state.get("state_dict", state) if isinstance(state, dict) else state
+    if not isinstance(state, dict):
+        raise ValueError(f"model.pretrained={path}: expected a state dict, got {type(state).__name__}")
+    result = raft.load_state_dict(state, strict=False)
+    if result.missing_keys or result.unexpected_keys:
+        raise ValueError(
+            f"model.pretrained={path}: does not match {variant} "
+            f"({len(result.missing_keys)} missing, {len(result.unexpected_keys)} unexpected keys, "
+            f"e.g. {(result.missing_keys or result.unexpected_keys)[0]!r})"
+        )
+
+
+def _padding(h: int, w: int, min_size: int) -> tuple[int, int, int, int]:
+    """(left, right, top, bottom) so that both sides are multiples of 8 and at least ``min_size``."""
+    def total(n):
+        target = max(n, min_size)
+        return -(-target // 8) * 8 - n
+
+    ph, pw = total(h), total(w)
+    return pw // 2, pw - pw // 2, ph // 2, ph - ph // 2
+
+
+def _to_raft_input(image: torch.Tensor, pad: tuple[int, int, int, int]) -> torch.Tensor:
+    """``(B, 1, H, W)`` in [0, 1] → padded ``(B, 3, H', W')`` in [-1, 1]."""
+    x = F.pad(image.float() * 2.0 - 1.0, pad, mode="replicate")
+    return x.expand(-1, 3, -1, -1)

@@ -1,0 +1,83 @@
+"""U-RAFT's losses: similarity fallback, smoothness sign, and each loss decreasing on a tiny batch."""
+
+import numpy as np
+import pytest
+import torch
+
+from usflow.data.sift import sift_feature_map
+from usflow.flow import warp
+from usflow.losses.registration import UnsupervisedRegistrationLoss
+from usflow.losses.similarity import ms_ssim_loss, ms_ssim_window
+from usflow.losses.smoothness import second_order_smoothness
+from usflow.models.raft import RAFTRegistrar
+
+
+def test_ms_ssim_window_fallback():
+    assert ms_ssim_window(256) == 11 and ms_ssim_window(128) == 7 and ms_ssim_window(64) == 3
+    assert ms_ssim_window(32) is None
+    a = torch.rand(2, 1, 32, 32)
+    assert float(ms_ssim_loss(a, a)) == pytest.approx(0.0, abs=1e-5)
+    assert float(ms_ssim_loss(a, torch.rand(2, 1, 32, 32))) > 0.5
+
+
+def test_smoothness_is_non_negative_and_zero_for_affine():
+    h = w = 16
+    ys, xs = torch.meshgrid(torch.arange(h, dtype=torch.float32), torch.arange(w, dtype=torch.float32), indexing="ij")
+    affine = torch.stack([0.1 * xs + 2, -0.2 * ys + 0.05 * xs])[None]
+    assert float(second_order_smoothness(affine)) == pytest.approx(0.0, abs=1e-5)
+    # a harmonic bend (u = x² − y²): the thesis's signed formula gives 0, the penalty does not
+    bend = torch.stack([(xs**2 - ys**2) / 50, torch.zeros(h, w)])[None]
+    assert float(second_order_smoothness(bend)) > 0.01
+
+
+def test_sift_map_marks_keypoints():
+    rng = np.random.default_rng(0)
+    img = np.zeros((96, 96), np.uint8)
+    img[30:60, 30:60] = 200  # one bright square: corners are keypoints
+    img = (img + rng.integers(0, 10, img.shape)).astype(np.uint8)
+    fmap = sift_feature_map(img, radius=5)
+    assert fmap.dtype == np.float32 and set(np.unique(fmap)) <= {0.0, 1.0}
+    assert fmap[25:65, 25:65].sum() > 0 and fmap[80:, :20].sum() == 0
+    assert not sift_feature_map(np.zeros((64, 64), np.uint8)).any()
+
+
+def _tiny_batch(kind):
+    torch.manual_seed(0)
+    ref = torch.nn.functional.avg_pool2d(torch.rand(2, 1, 64, 64), 5, 1, 2)
+    ref = (ref - ref.amin()) / (ref.amax() - ref.amin())
+    gt = torch.zeros(2, 2, 64, 64)
+    gt[:, 0], gt[:, 1] = 1.5, -1.0
+    batch = {"reference": ref, "deformed": warp(ref, gt)}
+    if kind == "fa_cyclic":
+        for key in ("reference", "deformed"):
+            batch[f"features_{key}"] = torch.stack(
+                [torch.from_numpy(sift_feature_map(im[0].numpy(), radius=6))[None] for im in batch[key]]
+            )
+    return batch
+
+
+@pytest.mark.parametrize("kind", ["us", "cyclic", "fa_cyclic"])
+def test_each_loss_decreases_over_a_few_steps(kind):
+    torch.manual_seed(0)
+    net = RAFTRegistrar(num_iters=2)
+    loss_fn = UnsupervisedRegistrationLoss(kind=kind, beta=0.85)
+    batch = _tiny_batch(kind)
+    opt = torch.optim.Adam(net.parameters(), lr=5e-5)
+    losses = []
+    for _ in range(8):
+        terms = loss_fn(net=net, batch=batch)
+        opt.zero_grad()
+        terms["loss"].backward()
+        opt.step()
+        losses.append(float(terms["loss"].detach()))
+    assert ("cycle" in terms) == (kind != "us")
+    assert np.mean(losses[-3:]) < 0.7 * losses[0]
+
+
+def test_loss_arguments_and_missing_features():
+    with pytest.raises(ValueError, match="kind"):
+        UnsupervisedRegistrationLoss(kind="ssd")
+    with pytest.raises(ValueError, match="beta"):
+        UnsupervisedRegistrationLoss(beta=1.5)
+    with pytest.raises(KeyError, match="data.feature_radius"):
+        UnsupervisedRegistrationLoss(kind="fa_cyclic")(net=RAFTRegistrar(num_iters=1), batch=_tiny_batch("us"))

@@ -1,0 +1,54 @@
+"""The RAFT wrapper: padding of odd sizes, the warm start, weights from a local file only."""
+
+import pytest
+import torch
+
+from usflow.flow import warp
+from usflow.models.raft import RAFTRegistrar, _padding
+
+
+def test_padding_rules():
+    assert _padding(128, 128, 128) == (0, 0, 0, 0)
+    left, right, top, bottom = _padding(61, 130, 128)
+    assert (61 + top + bottom) == 128 and (130 + left + right) == 136
+
+
+def test_odd_sizes_are_padded_and_cropped_back():
+    torch.manual_seed(0)
+    net = RAFTRegistrar(num_iters=2).eval()
+    with torch.no_grad():
+        flows = net.iterations(torch.rand(1, 1, 61, 75), torch.rand(1, 1, 61, 75))
+    assert len(flows) == 2 and flows[-1].shape == (1, 2, 61, 75) and torch.isfinite(flows[-1]).all()
+
+
+def test_warm_start_from_ground_truth_beats_zero_start():
+    torch.manual_seed(0)
+    ref = torch.nn.functional.avg_pool2d(torch.rand(1, 1, 128, 128), 5, 1, 2)
+    gt = torch.zeros(1, 2, 128, 128)
+    gt[:, 0], gt[:, 1] = 4.0, -3.0
+    deformed = warp(ref, gt)
+    net = RAFTRegistrar(num_iters=1).eval()  # untrained: one update barely moves the flow
+    with torch.no_grad():
+        from_zero = net(deformed, ref)
+        from_gt = net(deformed, ref, flow_init=gt)
+    err = lambda f: float((f - gt).norm(dim=1).mean())  # noqa: E731
+    assert err(from_gt) < 0.5 * err(from_zero)
+
+
+def test_bad_inputs_and_weights(tmp_path):
+    net = RAFTRegistrar(num_iters=1)
+    with pytest.raises(ValueError, match=r"\(B, 1, H, W\)"):
+        net(torch.rand(1, 3, 64, 64), torch.rand(1, 3, 64, 64))
+    with pytest.raises(ValueError, match="flow_init"):
+        net(torch.rand(1, 1, 64, 64), torch.rand(1, 1, 64, 64), flow_init=torch.zeros(1, 2, 32, 32))
+    with pytest.raises(ValueError, match="variant"):
+        RAFTRegistrar(variant="raft_huge")
+    with pytest.raises(FileNotFoundError, match="model.pretrained=.*no such file"):
+        RAFTRegistrar(pretrained=str(tmp_path / "missing.pth"))
+    wrong = tmp_path / "wrong.pth"
+    torch.save({"conv.weight": torch.zeros(1)}, wrong)
+    with pytest.raises(ValueError, match="does not match raft_small"):
+        RAFTRegistrar(pretrained=str(wrong))
+    good = tmp_path / "small.pth"
+    torch.save(RAFTRegistrar().raft.state_dict(), good)
+    assert RAFTRegistrar(pretrained=str(good)).variant == "raft_small"
