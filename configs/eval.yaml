@@ -1,9 +1,9 @@
 # python eval.py task=registration [data.root=DIR] [ckpt_path=...]
 defaults:
-  - _self_
   - data: palpation_pairs
   - model@methods.farneback: farneback
   - model@methods.dis: dis
+  - model@methods.demons: demons
   - model@methods.identity: identity
   - loss: none
   - trainer: cpu
@@ -12,8 +12,11 @@ defaults:
   - paths: default
   - hydra: default
   - debug: null
+  - _self_   # last: the values below override the groups'
 
 task_name: eval
 task: registration   # which experiment's table to write
-ckpt_path: null      # a trained model's checkpoint (learned methods)
+ckpt_path: null      # trained U-RAFT checkpoint(s): a path or [a.ckpt, b.ckpt]; each adds a row per pair set
 seed: 12345
+data:
+  feature_radius: 8   # SIFT maps for the F-SSIM column

@@ -71,7 +71,8 @@ def test_eval_compares_methods_in_one_table(tiny_dataset, tmp_path):
     cfg = _compose("eval", [f"data.root={tiny_dataset}", TINY_PAIRS], out)
     rows = evaluate(cfg)
     by = {(r["method"], r["pair_set"]): r for r in rows}
-    assert set(m for m, _ in by) == {"farneback", "dis", "identity"}
+    assert set(m for m, _ in by) == {"farneback", "dis", "demons", "identity"}
+    assert 0 < by[("dis", "pairs_2N_10N")]["f_ssim"] <= 1
     assert by[("identity", "pairs_2N_10N")]["folding_pct"] == 0.0
     assert by[("farneback", "pairs_2N_10N")]["epe"] < by[("identity", "pairs_2N_10N")]["epe"]
     assert by[("farneback", "pairs_2N_10N")]["ssim"] > by[("identity", "pairs_2N_10N")]["ssim"]
@@ -82,3 +83,26 @@ def test_eval_rejects_unknown_task(tmp_path):
     cfg = _compose("eval", ["task=segmentation"], tmp_path)
     with pytest.raises(ValueError, match="task='segmentation': expected one of registration"):
         evaluate(cfg)
+
+
+def test_train_uraft_then_eval_and_register_from_its_checkpoint(tiny_dataset, tmp_path):
+    import numpy as np
+
+    from usflow import register
+    from usflow.data.format import read_dataset
+
+    out = tmp_path / "uraft"
+    overrides = [
+        "model=uraft", "loss=fa_cyclic", f"data.root={tiny_dataset}", TINY_PAIRS, "logger=csv",
+        "data.batch_size=2", "model.net.num_iters=2", "trainer.max_epochs=1", "+trainer.limit_train_batches=2",
+        "data.feature_radius=4",
+    ]
+    metrics = train(_compose("train", overrides, out))
+    assert np.isfinite(metrics["train/loss"]) and "test/pairs_2N_10N/epe" in metrics
+    ckpt = out / "checkpoints" / "last.ckpt"
+    assert ckpt.is_file()
+    rows = evaluate(_compose("eval", [f"data.root={tiny_dataset}", TINY_PAIRS, f"ckpt_path={ckpt}", "~methods.demons"], tmp_path / "ev"))
+    assert "uraft_fa_cyclic" in {r["method"] for r in rows}
+    seq = read_dataset(tiny_dataset).split("test")[0]
+    flow = register(seq.load_image(0), seq.load_image(3), method="uraft", checkpoint=str(ckpt), num_iters=2)
+    assert flow.shape == (64, 64, 2) and flow.dtype == np.float32 and np.isfinite(flow).all()

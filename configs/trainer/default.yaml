@@ -4,5 +4,5 @@ min_epochs: 1
 max_epochs: 10
 check_val_every_n_epoch: 1
 log_every_n_steps: 10
-gradient_clip_val: null
+gradient_clip_val: null   # U-RAFT: 1.0 (RAFT recipe)
 deterministic: false

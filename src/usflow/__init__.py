@@ -1,9 +1,10 @@
 """usflow: robotic ultrasound AI — registration, synthesis, segmentation and scanning.
 
-Public API (short on purpose): the flow convention (:mod:`usflow.flow`) and dataset helpers.
+Public API (short on purpose): registration (:func:`register`) and the flow convention (:mod:`usflow.flow`).
 """
 
 from usflow.flow import compose, flow_to_color, jacobian_determinant, relative_flow, warp
+from usflow.registration import register, register_batch
 
-__all__ = ["warp", "compose", "relative_flow", "jacobian_determinant", "flow_to_color"]
+__all__ = ["register", "register_batch", "warp", "compose", "relative_flow", "jacobian_determinant", "flow_to_color"]
 __version__ = "0.1.0"

@@ -10,6 +10,8 @@ from omegaconf import DictConfig
 
 from usflow.cli.common import build_trainer, log
 from usflow.eval.tables import summarise, write_tables
+from usflow.registration import load_registrar
+from usflow.tasks.registration import RegistrationTask
 
 TASKS = ("registration",)
 
@@ -21,10 +23,11 @@ def evaluate(cfg: DictConfig) -> list[dict]:
     L.seed_everything(cfg.seed, workers=True)
     out_dir = Path(cfg.paths.output_dir)
     datamodule = instantiate(cfg.data)
+    tasks = [instantiate(method_cfg) for method_cfg in cfg.methods.values()]
+    tasks += [checkpoint_task(path) for path in _as_list(cfg.get("ckpt_path"))]
     rows = []
-    for key, method_cfg in cfg.methods.items():
-        task = instantiate(method_cfg)
-        log.info("evaluating %s", key)
+    for task in tasks:
+        log.info("evaluating %s", task.name)
         trainer = build_trainer(cfg)
         trainer.test(task, datamodule=datamodule, ckpt_path=None, verbose=False)
         rows += summarise(task.name, task.test_results)
@@ -32,3 +35,17 @@ def evaluate(cfg: DictConfig) -> list[dict]:
     print(md.read_text())
     print(f"outputs written to: {out_dir}")
     return rows
+
+
+def checkpoint_task(path: str) -> RegistrationTask:
+    """A test-only task around the network of a training checkpoint, named as it was trained."""
+    import torch
+
+    name = torch.load(path, map_location="cpu", weights_only=True).get("hyper_parameters", {}).get("name", Path(path).stem)
+    return RegistrationTask(load_registrar(path), name=name)
+
+
+def _as_list(value) -> list[str]:
+    if value is None:
+        return []
+    return [str(value)] if isinstance(value, (str, Path)) else [str(v) for v in value]

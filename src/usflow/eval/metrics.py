@@ -63,11 +63,15 @@ def registration_metrics(batch: dict, flow: torch.Tensor) -> dict[str, torch.Ten
 
     ``batch``: ``reference``, ``deformed`` and optionally ``flow`` (ground truth), ``mask_reference``,
     ``mask_deformed`` (as produced by :class:`usflow.data.datasets.ForcePairDataset`).
-    Returns ``ssim`` (reconstruction I'_d = warp(I_r, u) vs I_d), ``folding_pct``, and with ground truth
+    Returns ``ssim`` (reconstruction I'_d = warp(I_r, u) vs I_d), ``folding_pct``; with SIFT maps
+    (``features_deformed``) ``f_ssim`` (thesis F-SSIM: SSIM of both images times I_d's map); with ground truth
     ``epe`` (pixels whose true source is inside the image) and ``epe_vessel``; with masks ``vessel_iou``.
     """
     reconstructed = warp(batch["reference"], flow)
     out = {"ssim": ssim(reconstructed, batch["deformed"]), "folding_pct": folding_percent(flow)}
+    if "features_deformed" in batch:
+        features = batch["features_deformed"]
+        out["f_ssim"] = ssim(reconstructed * features, batch["deformed"] * features)
     if "flow" in batch:
         gt = batch["flow"]
         inside = source_inside(gt)

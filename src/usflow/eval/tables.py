@@ -10,6 +10,7 @@ import numpy as np
 # column → (header, format); metrics a method/dataset lacks are left blank
 REGISTRATION_COLUMNS = {
     "ssim": ("SSIM(I'_d, I_d)", "{:.3f}"),
+    "f_ssim": ("F-SSIM", "{:.3f}"),
     "epe": ("EPE px", "{:.3f}"),
     "epe_vessel": ("EPE vessels px", "{:.3f}"),
     "vessel_iou": ("vessel IoU", "{:.3f}"),

@@ -36,6 +36,7 @@ class RAFTRegistrar(Registrar):
         self.variant = variant
         self.num_iters = num_iters
         self.min_size = min_size
+        self.config = {"variant": variant, "num_iters": num_iters, "min_size": min_size}  # rebuilds it (no weights path)
         self.raft = VARIANTS[variant](weights=None, progress=False)
         if pretrained:
             load_raft_weights(self.raft, pretrained, variant)

@@ -8,6 +8,7 @@ test results per test set are kept in :attr:`RegistrationTask.test_results` for 
 
 from __future__ import annotations
 
+import inspect
 import time
 from collections import defaultdict
 from typing import Callable
@@ -39,12 +40,17 @@ class RegistrationTask(L.LightningModule):
         self.loss = loss
         self.optimizer_factory = optimizer
         self.scheduler_factory = scheduler
-        self.save_hyperparameters(ignore=["net", "loss"])
+        self.save_hyperparameters("name")
         self.test_results: dict[str, dict[str, list[float]]] = {}
         self._test_values: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
 
     def forward(self, deformed: torch.Tensor, reference: torch.Tensor) -> torch.Tensor:
         return self.net(deformed, reference)
+
+    def on_save_checkpoint(self, checkpoint: dict) -> None:
+        """Record how to rebuild the network, so :func:`usflow.register` can load it without the config."""
+        cls = type(self.net)
+        checkpoint["registrar"] = {"target": f"{cls.__module__}.{cls.__qualname__}", "kwargs": getattr(self.net, "config", {})}
 
     # ---------------------------------------------------------------------------------- training
 
@@ -63,7 +69,12 @@ class RegistrationTask(L.LightningModule):
         optimizer = self.optimizer_factory(params=[p for p in self.parameters() if p.requires_grad])
         if self.scheduler_factory is None:
             return optimizer
-        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": self.scheduler_factory(optimizer=optimizer), "interval": "step"}}
+        kwargs = {}
+        given = getattr(self.scheduler_factory, "keywords", {})
+        if "total_steps" in inspect.signature(self.scheduler_factory).parameters and given.get("total_steps") is None:
+            kwargs["total_steps"] = int(self.trainer.estimated_stepping_batches)  # OneCycleLR: the run's length
+        scheduler = self.scheduler_factory(optimizer=optimizer, **kwargs)
+        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "step"}}
 
     # -------------------------------------------------------------------------------- evaluation
 

@@ -1,0 +1,8 @@
+# @package _global_
+# U-RAFT unsupervised loss "cyclic" (thesis Eq 4.3); beta weighs 1-MS-SSIM against smoothness,
+# gamma is RAFT's per-iteration decay.
+loss:
+  _target_: usflow.losses.registration.UnsupervisedRegistrationLoss
+  kind: cyclic
+  beta: 0.85
+  gamma: 0.8

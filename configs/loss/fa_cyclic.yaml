@@ -1,0 +1,10 @@
+# @package _global_
+# U-RAFT unsupervised loss "fa_cyclic" (thesis Eq 4.4); beta weighs 1-MS-SSIM against smoothness,
+# gamma is RAFT's per-iteration decay.
+loss:
+  _target_: usflow.losses.registration.UnsupervisedRegistrationLoss
+  kind: fa_cyclic
+  beta: 0.85
+  gamma: 0.8
+data:
+  feature_radius: 8   # px around each SIFT keypoint

@@ -1,0 +1,8 @@
+# @package _global_
+# U-RAFT unsupervised loss "us" (thesis Eq 4.1-4.2); beta weighs 1-MS-SSIM against smoothness,
+# gamma is RAFT's per-iteration decay.
+loss:
+  _target_: usflow.losses.registration.UnsupervisedRegistrationLoss
+  kind: us
+  beta: 0.85
+  gamma: 0.8

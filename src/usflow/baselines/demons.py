@@ -1,0 +1,49 @@
+"""SimpleITK Demons registration (symmetric forces or diffeomorphic), in the project's flow convention.
+
+ITK's displacement field ``d`` maps fixed-image points to moving-image points: the moving image
+resampled at ``x + d(x)`` matches the fixed one. With ``fixed = deformed`` and ``moving = reference``
+that is ``deformed(x) ≈ reference(x + d(x))``; with unit spacing ``d`` is in pixels, (x, y) order.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import SimpleITK as sitk
+
+from usflow.baselines.base import PairwiseRegistrar
+
+_FILTERS = {
+    "symmetric": sitk.FastSymmetricForcesDemonsRegistrationFilter,
+    "diffeomorphic": sitk.DiffeomorphicDemonsRegistrationFilter,
+}
+
+
+class DemonsRegistrar(PairwiseRegistrar):
+    """Multi-resolution Demons: ``variant`` "symmetric" (symmetric forces) or "diffeomorphic"."""
+
+    def __init__(self, *, variant: str = "symmetric", iterations: int = 50, smoothing_sigma: float = 2.0, levels: int = 3):
+        super().__init__()
+        if variant not in _FILTERS:
+            raise ValueError(f"variant: expected one of {', '.join(_FILTERS)}, got {variant!r}")
+        if iterations < 1 or levels < 1:
+            raise ValueError(f"iterations and levels: expected >= 1, got {iterations} and {levels}")
+        self.variant, self.iterations, self.smoothing_sigma, self.levels = variant, iterations, smoothing_sigma, levels
+
+    def register_pair(self, deformed: np.ndarray, reference: np.ndarray) -> np.ndarray:
+        fixed = sitk.GetImageFromArray(deformed.astype(np.float32) / 255.0)
+        moving = sitk.GetImageFromArray(reference.astype(np.float32) / 255.0)
+        field = None
+        for level in reversed(range(self.levels)):
+            factor = 2**level
+            f, m = (sitk.Shrink(img, [factor, factor]) if factor > 1 else img for img in (fixed, moving))
+            demons = _FILTERS[self.variant]()
+            demons.SetNumberOfIterations(self.iterations)
+            demons.SetStandardDeviations(self.smoothing_sigma)
+            init = _resample_field(field, f) if field is not None else None
+            field = demons.Execute(f, m, init) if init is not None else demons.Execute(f, m)
+        return sitk.GetArrayFromImage(field).astype(np.float32)
+
+
+def _resample_field(field: sitk.Image, like: sitk.Image) -> sitk.Image:
+    """Upsample a coarser displacement field onto ``like``'s grid (physical units carry over)."""
+    return sitk.Resample(field, like, sitk.Transform(), sitk.sitkLinear, 0.0, field.GetPixelID())

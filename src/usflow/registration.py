@@ -1,0 +1,128 @@
+"""``usflow.register``: one call to register ultrasound images with any method.
+
+Returns flows in the project convention (:mod:`usflow.flow`): ``deformed(x) ≈ reference(x + u(x))``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from usflow.baselines import DISRegistrar, FarnebackRegistrar, IdentityRegistrar
+from usflow.baselines.base import Registrar
+from usflow.baselines.demons import DemonsRegistrar
+from usflow.flow import flow_to_numpy, flow_to_torch
+
+CLASSICAL = {"farneback": FarnebackRegistrar, "dis": DISRegistrar, "demons": DemonsRegistrar, "identity": IdentityRegistrar}
+METHODS = ("uraft", *CLASSICAL)
+
+
+def register(
+    reference: np.ndarray,
+    deformed: np.ndarray,
+    method: str = "uraft",
+    checkpoint: str | None = None,
+    num_iters: int = 12,
+    flow_init: np.ndarray | None = None,
+) -> np.ndarray:
+    """Flow ``(H, W, 2)`` float32 with ``deformed(x) ≈ reference(x + flow(x))``.
+
+    ``reference``, ``deformed``: 2-D grayscale arrays of one shape, uint8 (0–255) or float in [0, 1].
+    ``method``: "uraft" (needs ``checkpoint``, a training checkpoint), "farneback", "dis", "demons",
+    "identity". ``num_iters`` and ``flow_init`` (a warm start, ``(H, W, 2)``) apply to "uraft".
+    """
+    return register_batch(
+        reference[None] if isinstance(reference, np.ndarray) else reference,
+        deformed[None] if isinstance(deformed, np.ndarray) else deformed,
+        method=method,
+        checkpoint=checkpoint,
+        num_iters=num_iters,
+        flow_init=None if flow_init is None else np.asarray(flow_init)[None],
+    )[0]
+
+
+def register_batch(
+    references: np.ndarray,
+    deformeds: np.ndarray,
+    method: str = "uraft",
+    checkpoint: str | None = None,
+    num_iters: int = 12,
+    flow_init: np.ndarray | None = None,
+    batch_size: int = 8,
+) -> np.ndarray:
+    """Many pairs at once: ``(N, H, W)`` arrays → ``(N, H, W, 2)`` flows (``flow_init`` ``(N, H, W, 2)``)."""
+    ref = _as_unit_float(references, "references")
+    dfm = _as_unit_float(deformeds, "deformeds")
+    if ref.shape != dfm.shape:
+        raise ValueError(f"register: reference and deformed shapes differ: {ref.shape[1:]} vs {dfm.shape[1:]}")
+    if min(ref.shape[1:]) < 16:
+        raise ValueError(f"register: images must be at least 16 px per side, got {ref.shape[1:]}")
+    init = None
+    if flow_init is not None:
+        init = np.asarray(flow_init, np.float32)
+        if init.shape != (*ref.shape, 2):
+            raise ValueError(f"flow_init: expected shape {(*ref.shape, 2)}, got {init.shape}")
+        if method != "uraft":
+            raise ValueError(f"flow_init: only method='uraft' takes a warm start, not {method!r}")
+    net = _registrar(method, checkpoint, num_iters)
+    out = []
+    with torch.no_grad():
+        for start in range(0, len(ref), batch_size):
+            sl = slice(start, start + batch_size)
+            d = torch.from_numpy(dfm[sl])[:, None]
+            r = torch.from_numpy(ref[sl])[:, None]
+            flow = net(d, r, flow_init=flow_to_torch(init[sl])) if init is not None else net(d, r)
+            out.append(flow_to_numpy(flow))
+    return np.concatenate(out).astype(np.float32)
+
+
+def _registrar(method: str, checkpoint: str | None, num_iters: int) -> Registrar:
+    if method in CLASSICAL:
+        if checkpoint is not None:
+            raise ValueError(f"checkpoint: method={method!r} has no weights; a checkpoint is for 'uraft'")
+        return CLASSICAL[method]()
+    if method != "uraft":
+        raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+    if checkpoint is None:
+        raise ValueError("checkpoint: method='uraft' needs a trained checkpoint (outputs/.../checkpoints/*.ckpt)")
+    net = load_registrar(checkpoint)
+    if hasattr(net, "num_iters"):
+        net.num_iters = num_iters
+    return net
+
+
+@lru_cache(maxsize=4)
+def load_registrar(checkpoint: str | Path) -> Registrar:
+    """The network of a :class:`~usflow.tasks.registration.RegistrationTask` training checkpoint, in eval mode."""
+    path = Path(checkpoint)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint={path}: no such file")
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # torch raises several types for corrupt or foreign files
+        raise ValueError(f"checkpoint={path}: not a readable checkpoint ({type(err).__name__})") from None
+    if not isinstance(ckpt, dict) or "registrar" not in ckpt or "state_dict" not in ckpt:
+        raise ValueError(f"checkpoint={path}: not a usflow registration checkpoint (no 'registrar' entry)")
+    module_name, _, class_name = ckpt["registrar"]["target"].rpartition(".")
+    net = getattr(importlib.import_module(module_name), class_name)(**ckpt["registrar"]["kwargs"])
+    state = {k.removeprefix("net."): v for k, v in ckpt["state_dict"].items() if k.startswith("net.")}
+    net.load_state_dict(state)
+    return net.eval()
+
+
+def _as_unit_float(images, name: str) -> np.ndarray:
+    """``(N, H, W)`` uint8 or float [0, 1] → float32 [0, 1]; clear errors for anything else."""
+    arr = np.asarray(images)
+    if arr.ndim != 3:
+        raise ValueError(f"{name}: expected 2-D grayscale image(s) (H, W) or (N, H, W), got shape {arr.shape}")
+    if arr.dtype == np.uint8:
+        return arr.astype(np.float32) / 255.0
+    if not np.issubdtype(arr.dtype, np.floating):
+        raise ValueError(f"{name}: expected uint8 or float images, got dtype {arr.dtype}")
+    if arr.size and (np.nanmin(arr) < 0 or np.nanmax(arr) > 1 or not np.isfinite(arr).all()):
+        raise ValueError(f"{name}: float images must be finite and within [0, 1] (uint8 for 0–255)")
+    return arr.astype(np.float32)

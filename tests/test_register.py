@@ -1,0 +1,62 @@
+"""usflow.register: every classical method recovers a known smooth deformation; clear errors."""
+
+import numpy as np
+import pytest
+from scipy.ndimage import gaussian_filter
+
+from usflow import register, register_batch, warp
+
+from .conftest import smooth_field
+
+
+@pytest.fixture(scope="module")
+def pair():
+    rng = np.random.default_rng(7)
+    ref = gaussian_filter(rng.random((96, 96)), 1.5)
+    ref = ((ref - ref.min()) / np.ptp(ref)).astype(np.float32)
+    gt = smooth_field(96, rng, amplitude=3.0)
+    return ref, warp(ref, gt), gt
+
+
+@pytest.mark.parametrize("method", ["farneback", "dis", "demons"])
+def test_classical_methods_beat_identity(pair, method):
+    ref, deformed, gt = pair
+    inner = (slice(8, -8), slice(8, -8))
+    err = lambda f: np.linalg.norm(f - gt, axis=-1)[inner].mean()  # noqa: E731
+    flow = register(ref, deformed, method=method)
+    assert flow.shape == (96, 96, 2) and flow.dtype == np.float32
+    assert err(flow) < 0.3 * err(register(ref, deformed, method="identity"))
+
+
+def test_uint8_and_float_inputs_agree(pair):
+    ref, deformed, _ = pair
+    as_u8 = lambda a: np.rint(a * 255).astype(np.uint8)  # noqa: E731
+    np.testing.assert_allclose(
+        register(as_u8(ref), as_u8(deformed), method="dis"), register(ref, deformed, method="dis"), atol=1e-3
+    )
+
+
+def test_batch_form(pair):
+    ref, deformed, _ = pair
+    flows = register_batch(np.stack([ref, ref]), np.stack([deformed, ref]), method="farneback")
+    assert flows.shape == (2, 96, 96, 2) and np.abs(flows[1]).max() < 0.1
+
+
+def test_bad_inputs(pair):
+    ref, deformed, _ = pair
+    with pytest.raises(ValueError, match="shapes differ"):
+        register(ref, deformed[:64], method="dis")
+    with pytest.raises(ValueError, match="2-D grayscale"):
+        register(np.stack([ref] * 3, -1), np.stack([deformed] * 3, -1), method="dis")
+    with pytest.raises(ValueError, match=r"within \[0, 1\]"):
+        register(ref * 255, deformed * 255, method="dis")
+    with pytest.raises(ValueError, match="uint8 or float"):
+        register(ref.astype(np.int32), deformed.astype(np.int32), method="dis")
+    with pytest.raises(ValueError, match="method: expected one of"):
+        register(ref, deformed, method="voxelmorph")
+    with pytest.raises(ValueError, match="needs a trained checkpoint"):
+        register(ref, deformed, method="uraft")
+    with pytest.raises(FileNotFoundError, match="checkpoint=.*no such file"):
+        register(ref, deformed, method="uraft", checkpoint="/nonexistent.ckpt")
+    with pytest.raises(ValueError, match="only method='uraft' takes a warm start"):
+        register(ref, deformed, method="dis", flow_init=np.zeros((96, 96, 2), np.float32))
