@@ -87,3 +87,17 @@ def test_other_datamodules(tiny_dataset):
 def test_missing_root_is_a_clear_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="data.root=.*no such folder"):
         RegistrationDataModule(str(tmp_path / "nowhere")).setup()
+
+
+def test_random_crop_is_shared_by_every_array(tiny_dataset):
+    train = read_dataset(tiny_dataset).split("train")
+    full = ForcePairDataset(train, PairSpec(2.0, 10.0))[0]
+    torch.manual_seed(3)
+    crop = ForcePairDataset(train, PairSpec(2.0, 10.0), crop_size=32)[0]
+    assert crop["reference"].shape == (1, 32, 32) and crop["flow"].shape == (2, 32, 32) and crop["mask_deformed"].shape == (32, 32)
+    # find the window in the full image: the same offset must match reference, flow and mask
+    ref = full["reference"][0].unfold(0, 32, 1).unfold(1, 32, 1)
+    top, left = map(int, torch.nonzero((ref == crop["reference"][0]).all(-1).all(-1))[0])
+    assert torch.equal(full["flow"][:, top : top + 32, left : left + 32], crop["flow"])
+    with pytest.raises(ValueError, match="crop_size"):
+        ForcePairDataset(train, PairSpec(2.0, 10.0), crop_size=100)

@@ -100,10 +100,12 @@ class RegistrationDataModule(UltrasoundDataModule):
         val_pairs: dict | None = None,
         test_pair_sets: dict[str, dict] | None = None,
         feature_radius: int | None = None,
+        train_crop: int | None = None,
         **kwargs,
     ):
         super().__init__(root, **kwargs)
         self.feature_radius = feature_radius
+        self.train_crop = train_crop
         self.train_spec = PairSpec(**_plain(train_pairs or {"deformed_force_n": (4.0, 22.0)}))
         self.val_spec = PairSpec(**_plain(val_pairs or {}))
         sets = test_pair_sets or {"pairs_2N_10N": {}, "pairs_2N_22N": {"deformed_force_n": 22.0}}
@@ -115,7 +117,8 @@ class RegistrationDataModule(UltrasoundDataModule):
 
     def build(self, split: str) -> Dataset:
         spec = {"train": self.train_spec, "val": self.val_spec}[split]
-        return ForcePairDataset(self.dataset.split(split), spec, feature_radius=self.feature_radius)
+        crop = self.train_crop if split == "train" else None
+        return ForcePairDataset(self.dataset.split(split), spec, feature_radius=self.feature_radius, crop_size=crop)
 
     def test_dataloader(self) -> list[DataLoader]:
         self.setup()

@@ -74,12 +74,25 @@ class ForcePairDataset(Dataset):
     (newtons); ``sequence`` (name); when every sequence has them, ``mask_reference``,
     ``mask_deformed`` ``(H, W)`` int64 and ``flow`` ``(2, H, W)`` ground truth reference → deformed;
     with ``feature_radius``, SIFT maps ``features_reference`` / ``features_deformed`` ``(1, H, W)``.
+    ``crop_size``: one random square window, the same for every array of an item (training speed;
+    RAFT is fully convolutional, so a model trained on crops registers whole images).
     """
 
-    def __init__(self, sequences: list[SequenceInfo], spec: PairSpec, *, feature_radius: int | None = None):
+    def __init__(
+        self,
+        sequences: list[SequenceInfo],
+        spec: PairSpec,
+        *,
+        feature_radius: int | None = None,
+        crop_size: int | None = None,
+    ):
         self.sequences = sequences
         self.spec = spec
         self.feature_radius = feature_radius
+        self.crop_size = crop_size
+        h, w = sequences[0].load_image(0).shape if sequences else (0, 0)
+        if crop_size is not None and not 0 < crop_size <= min(h, w):
+            raise ValueError(f"crop_size: expected 1..{min(h, w)} px for {h}x{w} images, got {crop_size}")
         self.pairs = [(s, r, d) for s, seq in enumerate(sequences) for r, d in select_pairs(seq, spec)]
         if not self.pairs:
             forces = sorted({round(float(f), 1) for seq in sequences for f in seq.force_n})
@@ -112,7 +125,14 @@ class ForcePairDataset(Dataset):
             item["mask_deformed"] = torch.from_numpy(seq.load_mask(d).astype(np.int64))
         if self.has_flow:
             item["flow"] = flow_to_torch(ground_truth_between(seq, r, d))
-        return item
+        return self._random_crop(item) if self.crop_size else item
+
+    def _random_crop(self, item: dict) -> dict:
+        h, w = item["reference"].shape[-2:]
+        top = int(torch.randint(0, h - self.crop_size + 1, ()))
+        left = int(torch.randint(0, w - self.crop_size + 1, ()))
+        window = (slice(top, top + self.crop_size), slice(left, left + self.crop_size))
+        return {k: v[(..., *window)] if torch.is_tensor(v) and v.ndim >= 2 else v for k, v in item.items()}
 
 
 class ForceSequenceDataset(Dataset):
