@@ -1,0 +1,14 @@
+"""Physically motivated ultrasound phantom simulator (CAE blue-gel-like femoral vein and artery).
+
+Random anatomy per seed (:mod:`~usflow.sim.anatomy`), strain-stiffening probe compression with collapsing
+veins (:mod:`~usflow.sim.mechanics`, :mod:`~usflow.sim.collapse`, :mod:`~usflow.sim.deformation`), B-mode
+from moving scatterers (:mod:`~usflow.sim.scatterers`, :mod:`~usflow.sim.psf`, :mod:`~usflow.sim.bmode`),
+frames with masks and ground-truth flow (:mod:`~usflow.sim.scene`) and the thesis' sequence kinds
+(:mod:`~usflow.sim.sequences`). See ``docs/simulator.md``.
+"""
+
+from usflow.sim.config import PhantomConfig
+from usflow.sim.scene import PhantomScene, SimFrame
+from usflow.sim.sequences import SimSequence, simulate_palpation, simulate_scanning
+
+__all__ = ["PhantomConfig", "PhantomScene", "SimFrame", "SimSequence", "simulate_palpation", "simulate_scanning"]
