@@ -45,6 +45,20 @@ def test_every_datamodule_config_instantiates(data, tmp_path):
     assert dm.default_dataset["kind"] in ("palpation", "scanning") and dm.root is None
 
 
+def test_default_phantom_dataset_from_the_composed_config(tmp_path):
+    from hydra.utils import instantiate
+
+    overrides = [
+        f"paths.data_dir={tmp_path}", "data.default_dataset.n_sequences=3", "data.default_dataset.image_size=64",
+        "data.default_dataset.sequence_kwargs.n_frames=3",
+    ]
+    dm = instantiate(_compose("train", overrides, tmp_path / "out").data)
+    dm.setup()
+    root = tmp_path / "phantom_palpation_n3_64px_seed0"
+    assert (root / "dataset.json").is_file() and len(dm.dataset.split("test")) == 1
+    assert dm.dataset.info.generator["sequence_kwargs"]["n_frames"] == 3
+
+
 def test_train_farneback_on_a_dataset_writes_table_and_figures(tiny_dataset, tmp_path):
     out = tmp_path / "run"
     cfg = _compose("train", [f"data.root={tiny_dataset}", TINY_PAIRS, "logger=csv", "data.batch_size=2"], out)

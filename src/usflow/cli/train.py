@@ -34,7 +34,7 @@ def train(cfg: DictConfig) -> dict[str, float]:
 
     if cfg.get("test"):
         best = getattr(trainer.checkpoint_callback, "best_model_path", "") if trained else ""
-        trainer.test(task, datamodule=datamodule, ckpt_path=best or None)
+        trainer.test(task, datamodule=datamodule, ckpt_path=best or None, verbose=False)
         metrics.update({k: float(v) for k, v in trainer.callback_metrics.items()})
         md, csv = write_tables(summarise(task.name, task.test_results), out_dir, "results")
         log.info("results table: %s (and %s)", md, csv.name)

@@ -34,7 +34,7 @@ class UltrasoundDataModule(L.LightningDataModule, ABC):
         super().__init__()
         self.root = root
         self.default_root = default_root
-        self.default_dataset = dict(default_dataset or {})
+        self.default_dataset = _plain(default_dataset or {})
         self.batch_size = batch_size
         self.num_workers = num_workers
         self.dataset: UltrasoundDataset | None = None
@@ -151,6 +151,6 @@ class SegmentationDataModule(UltrasoundDataModule):
 
 
 def _plain(cfg) -> dict:
-    """Hydra DictConfig/ListConfig → plain dict with lists as tuples (PairSpec force ranges)."""
+    """Hydra DictConfig → plain (JSON-able) dict, top-level lists as tuples (PairSpec force ranges)."""
     cfg = OmegaConf.to_container(cfg, resolve=True) if OmegaConf.is_config(cfg) else cfg
     return {k: tuple(v) if isinstance(v, list) else v for k, v in dict(cfg).items()}

@@ -38,6 +38,9 @@ class RAFTRegistrar(Registrar):
         self.min_size = min_size
         self.config = {"variant": variant, "num_iters": num_iters, "min_size": min_size}  # rebuilds it (no weights path)
         self.raft = VARIANTS[variant](weights=None, progress=False)
+        # Near-black ultrasound regions (lumens, shadows, masked images) drive activations subnormal,
+        # which makes RAFT ~50x slower on CPUs; flushing them to zero changes no result that matters.
+        torch.set_flush_denormal(True)
         if pretrained:
             load_raft_weights(self.raft, pretrained, variant)
 
