@@ -85,7 +85,8 @@ def test_eval_compares_methods_in_one_table(tiny_dataset, tmp_path):
     cfg = _compose("eval", [f"data.root={tiny_dataset}", TINY_PAIRS], out)
     rows = evaluate(cfg)
     by = {(r["method"], r["pair_set"]): r for r in rows}
-    assert set(m for m, _ in by) == {"farneback", "dis", "demons", "identity"}
+    assert set(m for m, _ in by) == {"farneback", "dis", "demons", "identity", "ground truth"}
+    assert by[("ground truth", "pairs_2N_10N")]["epe"] == 0.0
     assert 0 < by[("dis", "pairs_2N_10N")]["f_ssim"] <= 1
     assert by[("identity", "pairs_2N_10N")]["folding_pct"] == 0.0
     assert by[("farneback", "pairs_2N_10N")]["epe"] < by[("identity", "pairs_2N_10N")]["epe"]

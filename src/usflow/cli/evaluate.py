@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import defaultdict
 from pathlib import Path
 
 import lightning as L
@@ -9,6 +10,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig
 
 from usflow.cli.common import build_trainer, log
+from usflow.eval.metrics import registration_metrics
 from usflow.eval.tables import summarise, write_tables
 from usflow.registration import load_registrar
 from usflow.tasks.registration import RegistrationTask
@@ -31,10 +33,26 @@ def evaluate(cfg: DictConfig) -> list[dict]:
         trainer = build_trainer(cfg)
         trainer.test(task, datamodule=datamodule, ckpt_path=None, verbose=False)
         rows += summarise(task.name, task.test_results)
+    rows += ground_truth_rows(datamodule)
     md, _ = write_tables(rows, out_dir, cfg.task)
     print(md.read_text())
     print(f"outputs written to: {out_dir}")
     return rows
+
+
+def ground_truth_rows(datamodule) -> list[dict]:
+    """The "ground truth" row: metrics of the true flow itself — the ceiling of SSIM / IoU that
+    speckle decorrelation and out-of-plane motion leave (EPE 0 by definition). Empty without flows."""
+    results = {}
+    for name, loader in zip(datamodule.test_set_names, datamodule.test_dataloader()):
+        values = defaultdict(list)
+        for batch in loader:
+            if "flow" not in batch:
+                return []
+            for key, v in registration_metrics(batch, batch["flow"]).items():
+                values[key].extend(v.tolist())
+        results[name] = dict(values)
+    return summarise("ground truth", results)
 
 
 def checkpoint_task(path: str) -> RegistrationTask:
