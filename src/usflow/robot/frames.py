@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-__all__ = ["transform", "invert", "adjoint", "skew", "ProbeMount", "probe_orientation", "check_transform"]
+__all__ = ["transform", "invert", "adjoint", "skew", "cross", "ProbeMount", "probe_orientation", "check_transform"]
 
 
 def check_transform(pose: np.ndarray, name: str) -> np.ndarray:
@@ -44,6 +44,14 @@ def invert(pose: np.ndarray) -> np.ndarray:
 def skew(v: np.ndarray) -> np.ndarray:
     """``(3, 3)`` cross-product matrix of ``v`` ``(3,)``: ``skew(v) @ w == v × w``."""
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of ``(..., 3)`` arrays (broadcasting); much faster than ``np.cross`` on small inputs."""
+    a, b = np.asarray(a), np.asarray(b)
+    return np.stack((a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]), axis=-1)
 
 
 def adjoint(pose: np.ndarray) -> np.ndarray:
@@ -76,7 +84,7 @@ def probe_orientation(outward_normal: np.ndarray, scan_direction: np.ndarray) ->
     if np.any(norm < 1e-9):
         raise ValueError("scan_direction must not be parallel to outward_normal")
     x = x / norm
-    rot = Rotation.from_matrix(np.stack((x, y, np.cross(x, y)), axis=-1))
+    rot = Rotation.from_matrix(np.stack((x, y, cross(x, y)), axis=-1))
     return rot if np.ndim(outward_normal) > 1 else rot[0]
 
 

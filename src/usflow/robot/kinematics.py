@@ -19,6 +19,8 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
+from usflow.robot.frames import cross
+
 __all__ = ["DHParameters", "UR3E_DH", "UR3E_JOINT_SPEED_LIMITS", "Kinematics", "check_joints"]
 
 
@@ -96,16 +98,18 @@ class Kinematics:
         ``frame="base"``: flange-origin velocity and angular velocity in base coordinates.
         ``frame="tool"``: the same twist expressed in flange coordinates (``diag(Rᵀ, Rᵀ) J_base``).
         """
+        return self.jacobian_from_frames(self.frames(q), frame)
+
+    @staticmethod
+    def jacobian_from_frames(frames: np.ndarray, frame: str = "base") -> np.ndarray:
+        """:meth:`jacobian` from precomputed :meth:`frames` ``(7, 4, 4)``."""
         if frame not in ("base", "tool"):
             raise ValueError(f"frame must be 'base' or 'tool', got {frame!r}")
-        return self._jacobian(self.frames(q), frame)
-
-    def _jacobian(self, frames: np.ndarray, frame: str) -> np.ndarray:
         z = frames[:6, :3, 2]
         origins = frames[:6, :3, 3]
         tip = frames[6, :3, 3]
         jac = np.empty((6, 6))
-        jac[:3] = np.cross(z, tip - origins).T
+        jac[:3] = cross(z, tip - origins).T
         jac[3:] = z.T
         if frame == "tool":
             rt = frames[6, :3, :3].T
@@ -123,10 +127,14 @@ class Kinematics:
         speed limit the whole ``q̇`` is scaled down uniformly, so the twist keeps its direction.
         Singular configurations are refused upstream by :class:`usflow.robot.safety.SafetyMonitor`.
         """
+        return self.resolved_rate(self.jacobian(q, frame), twist)
+
+    def resolved_rate(self, jacobian: np.ndarray, twist: np.ndarray) -> np.ndarray:
+        """:meth:`joint_velocities` for a precomputed Jacobian ``(6, 6)`` in the twist's frame."""
         twist = np.asarray(twist, dtype=float)
         if twist.shape != (6,) or not np.all(np.isfinite(twist)):
             raise ValueError(f"twist must be 6 finite numbers (v m/s, ω rad/s), got shape {twist.shape}")
-        qdot = np.linalg.solve(self.jacobian(q, frame), twist)
+        qdot = np.linalg.solve(jacobian, twist)
         ratio = float(np.max(np.abs(qdot) / self.joint_speed_limits))
         return qdot / ratio if ratio > 1.0 else qdot
 

@@ -11,6 +11,8 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from usflow.robot.anatomy import VesselMap
+
 __all__ = ["Surface", "FlatBlock", "Cylinder", "Saddle"]
 
 
@@ -25,14 +27,18 @@ class Surface(ABC):
     """Height-field body surface placed in the robot base frame.
 
     Args:
+        name: short name used in tables and file names (e.g. "saddle").
         origin_m: body-frame origin in the base frame, ``(3,)`` metres (the surface apex / centre).
         half_extent_m: half sizes ``(2,)`` of the body's top face along u and v, metres; there is no
             body (and no contact) outside it.
         landmarks_uv: named anatomical landmarks in body coordinates, e.g. ``{"start": [u, v],
             "goal": [u, v]}`` metres; trajectory sources use ``start`` and ``goal``.
+        vessels: the vessels under the skin, for palpation (optional).
     """
 
-    def __init__(self, *, origin_m, half_extent_m, landmarks_uv: dict):
+    def __init__(self, *, name: str, origin_m, half_extent_m, landmarks_uv: dict, vessels: VesselMap | None = None):
+        self.name = str(name)
+        self.vessels = vessels
         self.origin = np.asarray(origin_m, dtype=float)
         self.half_extent = np.asarray(half_extent_m, dtype=float)
         if self.origin.shape != (3,) or self.half_extent.shape != (2,) or np.any(self.half_extent <= 0):
@@ -48,6 +54,12 @@ class Surface(ABC):
     @abstractmethod
     def gradient(self, uv: np.ndarray) -> np.ndarray:
         """Height gradient ``(∂h/∂u, ∂h/∂v)`` ``(..., 2)`` at ``uv`` ``(..., 2)``."""
+
+    def landmark_line(self, n: int) -> np.ndarray:
+        """``n`` ≥ 2 body coordinates ``(n, 2)`` evenly spaced from landmark ``start`` to ``goal``."""
+        if n < 2:
+            raise ValueError(f"n must be at least 2, got {n}")
+        return np.linspace(self.landmarks["start"], self.landmarks["goal"], n)
 
     def inside(self, uv: np.ndarray) -> np.ndarray:
         """Boolean ``(...,)``: whether ``uv`` ``(..., 2)`` lies on the body's top face."""
@@ -66,16 +78,19 @@ class Surface(ABC):
 
     def penetration(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Penetration depth ``(...,)`` metres (> 0 inside the body, −inf off the body) and outward
-        normal ``(..., 3)`` below each point ``(..., 3)`` in the base frame.
+        normal ``(..., 3)`` of the surface point nearest to each point ``(..., 3)`` (base frame).
 
-        Depth is the distance to the tangent plane at the point's vertical projection,
-        ``(h − z) n_z``, exact for the plane and second order in depth × curvature otherwise.
+        One foot-point step: the normal ``n₀`` below the point gives the depth ``δ₀ = (h − z) n₀_z``
+        to the tangent plane and the foot ``uv + δ₀ n₀_uv``, where normal and depth are evaluated
+        again. Exact for the plane; the error is third order in depth × curvature otherwise.
         """
         local = _as_points(points, 3, "points") - self.origin
         uv = local[..., :2]
-        n = self.normal(uv)
-        depth = (self.height(uv) - local[..., 2]) * n[..., 2]
-        return np.where(self.inside(uv), depth, -np.inf), n
+        n0 = self.normal(uv)
+        foot = uv + ((self.height(uv) - local[..., 2]) * n0[..., 2])[..., None] * n0[..., :2]
+        n = self.normal(foot)
+        depth = np.sum((np.concatenate((foot, self.height(foot)[..., None]), axis=-1) - local) * n, axis=-1)
+        return np.where(self.inside(uv) & self.inside(foot), depth, -np.inf), n
 
 
 class FlatBlock(Surface):
@@ -110,21 +125,24 @@ class Cylinder(Surface):
 
 
 class Saddle(Surface):
-    """Inguinal-fold-like saddle: a crease along v (concave, radius ``valley_radius_m`` across it)
-    between two convex bulges (radius ``ridge_radius_m`` along it):
-    ``h = u² / (2 R_valley) − v² / (2 R_ridge)``."""
+    """Inguinal-fold-like saddle: a crease along v between two flanks rising with slope
+    ``fold_slope`` (rounded at the bottom over ``crease_radius_m``), crossed by a convex ridge along v
+    (radius ``ridge_radius_m``): ``h = s (√(u² + c²) − c) − v² / (2 R_ridge)``. Near the crease the
+    surface is concave across it and convex along it (negative Gaussian curvature), and the normal
+    swings by ``2 atan(s)`` within a few ``c`` of it."""
 
-    def __init__(self, *, valley_radius_m: float, ridge_radius_m: float, **kwargs):
+    def __init__(self, *, fold_slope: float, crease_radius_m: float, ridge_radius_m: float, **kwargs):
         super().__init__(**kwargs)
-        if valley_radius_m <= 0 or ridge_radius_m <= 0:
-            raise ValueError("valley_radius_m and ridge_radius_m must be positive (metres)")
-        self.valley_radius = float(valley_radius_m)
-        self.ridge_radius = float(ridge_radius_m)
+        if fold_slope <= 0 or crease_radius_m <= 0 or ridge_radius_m <= 0:
+            raise ValueError("fold_slope, crease_radius_m and ridge_radius_m must be positive")
+        self.slope, self.crease, self.ridge_radius = float(fold_slope), float(crease_radius_m), float(ridge_radius_m)
 
     def height(self, uv: np.ndarray) -> np.ndarray:
         uv = np.asarray(uv)
-        return uv[..., 0] ** 2 / (2 * self.valley_radius) - uv[..., 1] ** 2 / (2 * self.ridge_radius)
+        fold = self.slope * (np.sqrt(uv[..., 0] ** 2 + self.crease**2) - self.crease)
+        return fold - uv[..., 1] ** 2 / (2 * self.ridge_radius)
 
     def gradient(self, uv: np.ndarray) -> np.ndarray:
         uv = np.asarray(uv)
-        return np.stack((uv[..., 0] / self.valley_radius, -uv[..., 1] / self.ridge_radius), axis=-1)
+        du = self.slope * uv[..., 0] / np.sqrt(uv[..., 0] ** 2 + self.crease**2)
+        return np.stack((du, -uv[..., 1] / self.ridge_radius), axis=-1)
