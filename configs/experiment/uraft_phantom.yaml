@@ -12,14 +12,20 @@ data:
   batch_size: 4
   train_crop: 128
 trainer:
-  max_steps: 1000
+  max_steps: 400
   max_epochs: -1
-  val_check_interval: 250
+  val_check_interval: 100
   check_val_every_n_epoch: null
   gradient_clip_val: 1.0
 model:
   net:
-    num_iters: 8
+    num_iters: 6
+  optimizer:
+    lr: 4.0e-4
+  scheduler:
+    max_lr: 4.0e-4
+loss:
+  blur_sigmas: [2.0, 4.0]   # capture range for training from scratch (src/usflow/losses/registration.py)
 callbacks:
   registration_figures:
     every_n_epochs: 1

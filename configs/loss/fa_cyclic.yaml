@@ -6,5 +6,6 @@ loss:
   kind: fa_cyclic
   beta: 0.85
   gamma: 0.8
+  blur_sigmas: []   # the thesis's loss; experiment=uraft_phantom adds blurred scales (docs/registration.md)
 data:
   feature_radius: 8   # px around each SIFT keypoint

@@ -6,3 +6,4 @@ loss:
   kind: us
   beta: 0.85
   gamma: 0.8
+  blur_sigmas: []   # the thesis's loss; experiment=uraft_phantom adds blurred scales (docs/registration.md)

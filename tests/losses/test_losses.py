@@ -81,3 +81,32 @@ def test_loss_arguments_and_missing_features():
         UnsupervisedRegistrationLoss(beta=1.5)
     with pytest.raises(KeyError, match="data.feature_radius"):
         UnsupervisedRegistrationLoss(kind="fa_cyclic")(net=RAFTRegistrar(num_iters=1), batch=_tiny_batch("us"))
+
+
+def test_blurred_scales_widen_the_capture_range():
+    """At a 6 px misregistration (beyond a 2–3 px speckle grain) the blurred scales still see the way back."""
+    torch.manual_seed(0)
+    ref = torch.rand(1, 1, 96, 96)  # speckle-like: no structure beyond a pixel
+    true = torch.zeros(1, 2, 96, 96)
+    true[:, 0] = 6.0
+    batch = {"reference": ref, "deformed": warp(ref, true)}
+
+    class Fixed(torch.nn.Module):
+        def __init__(self, dx):
+            super().__init__()
+            self.flow = torch.zeros(1, 2, 96, 96)
+            self.flow[:, 0] = dx
+            self.flow.requires_grad_(True)
+
+        def forward(self, deformed, reference):
+            return self.flow
+
+    def gradient_x(sigmas):
+        net = Fixed(2.0)  # 4 px short of the truth
+        UnsupervisedRegistrationLoss(kind="us", beta=1.0, blur_sigmas=sigmas)(net=net, batch=batch)["loss"].backward()
+        return float(net.flow.grad[:, 0].sum())
+
+    assert gradient_x((3.0, 6.0)) < 0  # descending increases dx toward the true 6 px
+    assert abs(gradient_x((3.0, 6.0))) > 3 * abs(gradient_x(()))
+    with pytest.raises(ValueError, match="blur_sigmas"):
+        UnsupervisedRegistrationLoss(blur_sigmas=(0.0,))

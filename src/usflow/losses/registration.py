@@ -9,12 +9,19 @@ image's map, I_r and I'_r the reference's.
 
 Every iteration's flow is scored, weighted by ``γ^(N−1−i)`` (RAFT's sequence loss), normalised so the
 weights sum to 1.
+
+``blur_sigmas`` (usflow's addition, default none = the thesis's loss): the similarity term is averaged
+over the images as they are and Gaussian-blurred copies (σ in px). The gradient of a warped speckle
+image only points the right way within about a speckle grain (2–3 px); blurred copies widen that
+capture range, which a network trained from scratch (no KITTI weights) needs for the 15–30 px
+displacements of 10–22 N compressions.
 """
 
 from __future__ import annotations
 
 import torch
 from torch import nn
+from torchvision.transforms.functional import gaussian_blur
 
 from usflow.flow import warp
 from usflow.losses.similarity import ms_ssim_loss
@@ -30,7 +37,7 @@ class UnsupervisedRegistrationLoss(nn.Module):
     :class:`usflow.models.raft.RAFTRegistrar`); a plain registrar is treated as one iteration.
     """
 
-    def __init__(self, *, kind: str = "us", beta: float = 0.85, gamma: float = 0.8):
+    def __init__(self, *, kind: str = "us", beta: float = 0.85, gamma: float = 0.8, blur_sigmas: tuple[float, ...] = ()):
         super().__init__()
         if kind not in KINDS:
             raise ValueError(f"kind: expected one of {', '.join(KINDS)}, got {kind!r}")
@@ -38,7 +45,10 @@ class UnsupervisedRegistrationLoss(nn.Module):
             raise ValueError(f"beta: expected a weight in [0, 1], got {beta}")
         if not 0.0 < gamma <= 1.0:
             raise ValueError(f"gamma: expected a decay in (0, 1], got {gamma}")
+        if any(s <= 0 for s in blur_sigmas):
+            raise ValueError(f"blur_sigmas: expected positive widths in px, got {blur_sigmas}")
         self.kind, self.beta, self.gamma = kind, beta, gamma
+        self.blur_sigmas = tuple(float(s) for s in blur_sigmas)
 
     def forward(self, *, net, batch: dict) -> dict[str, torch.Tensor]:
         i_d, i_r = batch["deformed"], batch["reference"]
@@ -61,13 +71,13 @@ class UnsupervisedRegistrationLoss(nn.Module):
         weights = torch.tensor([self.gamma ** (n - 1 - i) for i in range(n)])
         weights = weights / weights.sum()
         similarity = smoothness = 0.0
+        scales = [(target, source)] + [(_blur(target, s), _blur(source, s)) for s in self.blur_sigmas]
         for w, flow in zip(weights, flows):
-            reconstructed = warp(source, flow)
-            if feature_map is not None:
-                reconstructed, masked_target = reconstructed * feature_map, target * feature_map
-            else:
-                masked_target = target
-            similarity = similarity + w * ms_ssim_loss(masked_target, reconstructed)
+            for scale_target, scale_source in scales:
+                reconstructed = warp(scale_source, flow)
+                if feature_map is not None:
+                    reconstructed, scale_target = reconstructed * feature_map, scale_target * feature_map
+                similarity = similarity + w * ms_ssim_loss(scale_target, reconstructed) / len(scales)
             smoothness = smoothness + w * second_order_smoothness(flow)
         return similarity, smoothness
 
@@ -77,6 +87,12 @@ class UnsupervisedRegistrationLoss(nn.Module):
         if "features_deformed" not in batch or "features_reference" not in batch:
             raise KeyError("fa_cyclic loss needs SIFT feature maps in the batch: set data.feature_radius (e.g. 8)")
         return batch["features_deformed"], batch["features_reference"]
+
+
+def _blur(images: torch.Tensor, sigma: float) -> torch.Tensor:
+    """Gaussian blur of ``(B, 1, H, W)`` images, kernel ±3σ."""
+    size = 2 * round(3 * sigma) + 1
+    return gaussian_blur(images, [size, size], [sigma, sigma])
 
 
 def _iterations(net, deformed, reference) -> list[torch.Tensor]:
