@@ -23,7 +23,8 @@ def registration_panel(
     """Reference / deformed / reconstructed I'_d = warp(I_r, u) / |I_d − I'_d| / flow colour (+ GT colour).
 
     ``reference``, ``deformed``: ``(H, W)`` in [0, 1]; flows ``(H, W, 2)``. The flow is also drawn as a
-    quiver on a coarse grid (``quiver_step`` px, default H/16) over the deformed image. Returns the Figure.
+    quiver at true length on a coarse grid (``quiver_step`` px, default H/16) over the deformed image.
+    Returns the Figure.
     """
     h, w = deformed.shape
     step = quiver_step or max(h // 16, 1)
@@ -44,7 +45,7 @@ def registration_panel(
         ax.set_title(label, fontsize=9)
         ax.set_axis_off()
     ys, xs = np.mgrid[step // 2 : h : step, step // 2 : w : step]
-    axes[1].quiver(xs, ys, flow[ys, xs, 0], flow[ys, xs, 1], color="yellow", angles="xy", scale_units="xy", scale=0.5, width=0.006)
+    axes[1].quiver(xs, ys, flow[ys, xs, 0], flow[ys, xs, 1], color="yellow", angles="xy", scale_units="xy", scale=1.0, width=0.005)  # true length
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
