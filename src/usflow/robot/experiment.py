@@ -167,4 +167,6 @@ def run_experiment(cfg: DictConfig) -> dict:
                             out / "path.png")
     plots.example_frames(frames["controller"].examples, out / "frames.png")
     plots.zncc_along_path({names[k]: f for k, f in frames.items()}, out / "zncc.png")
+    print((out / "results.md").read_text())
+    print(f"outputs written to: {out}")
     return metrics
