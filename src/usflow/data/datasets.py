@@ -90,9 +90,10 @@ class ForcePairDataset(Dataset):
         self.spec = spec
         self.feature_radius = feature_radius
         self.crop_size = crop_size
-        h, w = sequences[0].load_image(0).shape if sequences else (0, 0)
-        if crop_size is not None and not 0 < crop_size <= min(h, w):
-            raise ValueError(f"crop_size: expected 1..{min(h, w)} px for {h}x{w} images, got {crop_size}")
+        if crop_size is not None:
+            h, w = sequences[0].load_image(0).shape
+            if not 0 < crop_size <= min(h, w):
+                raise ValueError(f"crop_size: expected 1..{min(h, w)} px for {h}x{w} images, got {crop_size}")
         self.pairs = [(s, r, d) for s, seq in enumerate(sequences) for r, d in select_pairs(seq, spec)]
         if not self.pairs:
             forces = sorted({round(float(f), 1) for seq in sequences for f in seq.force_n})

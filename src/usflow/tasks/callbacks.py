@@ -36,8 +36,7 @@ class RegistrationFigures(L.Callback):
     def on_test_batch_end(self, trainer, pl_module, outputs, batch, batch_idx, dataloader_idx=0):
         if batch_idx != 0:
             return
-        names = getattr(trainer.datamodule, "test_set_names", None)
-        pair_set = names[dataloader_idx] if names else f"test_{dataloader_idx}"
+        pair_set = pl_module.test_set_name(dataloader_idx)
         out_dir = Path(self.out_dir or Path(trainer.default_root_dir) / "figures")
         for i, fig in enumerate(self._panels(f"{pl_module.name} · {pair_set}", batch, outputs["flow"])):
             save_figure(fig, out_dir / f"{pl_module.name}_{pair_set}_{i}.png")

@@ -90,7 +90,7 @@ class RegistrationTask(L.LightningModule):
         start = time.perf_counter()
         flow = self(batch["deformed"], batch["reference"])
         elapsed_ms = (time.perf_counter() - start) * 1000.0 / len(flow)
-        values = self._test_values[self._test_set_name(dataloader_idx)]
+        values = self._test_values[self.test_set_name(dataloader_idx)]
         for key, v in registration_metrics(batch, flow).items():
             values[key].extend(v.detach().cpu().tolist())
         values["ms_per_pair"].extend([elapsed_ms] * len(flow))
@@ -105,7 +105,8 @@ class RegistrationTask(L.LightningModule):
             for key, v in values.items():
                 self.log(f"test/{name}/{key}", float(np.nanmean(v)), add_dataloader_idx=False)
 
-    def _test_set_name(self, dataloader_idx: int) -> str:
+    def test_set_name(self, dataloader_idx: int) -> str:
+        """Name of a test dataloader: the datamodule's ``test_set_names`` entry, else ``test_<i>``."""
         names = getattr(self.trainer.datamodule, "test_set_names", None) if self._trainer else None
         return names[dataloader_idx] if names else f"test_{dataloader_idx}"
 
