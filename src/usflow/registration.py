@@ -95,18 +95,31 @@ def _registrar(method: str, checkpoint: str | None, num_iters: int) -> Registrar
     return net
 
 
-@lru_cache(maxsize=4)
-def load_registrar(checkpoint: str | Path) -> Registrar:
-    """The network of a :class:`~usflow.tasks.registration.RegistrationTask` training checkpoint, in eval mode."""
+def read_checkpoint(checkpoint: str | Path) -> dict:
+    """A validated :class:`~usflow.tasks.registration.RegistrationTask` training checkpoint.
+
+    Read once per file version (path and modification time), so a retrained checkpoint is re-read.
+    """
     path = Path(checkpoint)
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint={path}: no such file")
+    return _read_checkpoint(path, path.stat().st_mtime_ns)
+
+
+@lru_cache(maxsize=4)
+def _read_checkpoint(path: Path, mtime_ns: int) -> dict:
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:  # torch raises several types for corrupt or foreign files
         raise ValueError(f"checkpoint={path}: not a readable checkpoint ({type(err).__name__})") from None
     if not isinstance(ckpt, dict) or "registrar" not in ckpt or "state_dict" not in ckpt:
         raise ValueError(f"checkpoint={path}: not a usflow registration checkpoint (no 'registrar' entry)")
+    return ckpt
+
+
+def load_registrar(checkpoint: str | Path) -> Registrar:
+    """The network of a training checkpoint, rebuilt from what the checkpoint records, in eval mode."""
+    ckpt = read_checkpoint(checkpoint)
     module_name, _, class_name = ckpt["registrar"]["target"].rpartition(".")
     net = getattr(importlib.import_module(module_name), class_name)(**ckpt["registrar"]["kwargs"])
     state = {k.removeprefix("net."): v for k, v in ckpt["state_dict"].items() if k.startswith("net.")}

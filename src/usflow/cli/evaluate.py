@@ -12,7 +12,7 @@ from omegaconf import DictConfig
 from usflow.cli.common import build_trainer, log
 from usflow.eval.metrics import registration_metrics
 from usflow.eval.tables import summarise, write_tables
-from usflow.registration import load_registrar
+from usflow.registration import load_registrar, read_checkpoint
 from usflow.tasks.registration import RegistrationTask
 
 TASKS = ("registration",)
@@ -57,9 +57,7 @@ def ground_truth_rows(datamodule) -> list[dict]:
 
 def checkpoint_task(path: str) -> RegistrationTask:
     """A test-only task around the network of a training checkpoint, named as it was trained."""
-    import torch
-
-    name = torch.load(path, map_location="cpu", weights_only=True).get("hyper_parameters", {}).get("name", Path(path).stem)
+    name = read_checkpoint(path).get("hyper_parameters", {}).get("name", Path(path).stem)
     return RegistrationTask(load_registrar(path), name=name)
 
 
