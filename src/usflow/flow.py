@@ -32,6 +32,7 @@ __all__ = [
     "compose",
     "relative_flow",
     "jacobian_determinant",
+    "source_inside",
     "flow_to_color",
     "flow_to_torch",
     "flow_to_numpy",
@@ -169,6 +170,24 @@ def jacobian_determinant(flow):
     dx = torch.gradient(f, dim=3)[0]  # d/d(column)
     det = (1.0 + dx[:, 0]) * (1.0 + dy[:, 1]) - dy[:, 0] * dx[:, 1]
     return det if flow.ndim == 4 else det[0]
+
+
+def source_inside(flow, *, margin: float = 0.0):
+    """Pixels whose source ``x + flow(x)`` lies inside the image: bool ``(H, W)`` for numpy ``(H, W, 2)``,
+    ``(B, H, W)`` for torch ``(B, 2, H, W)`` (``(H, W)`` for ``(2, H, W)``).
+
+    Inside means within ``[−margin, W − 1 + margin] × [−margin, H − 1 + margin]``: ``margin=0`` keeps the
+    pixel centres (where ``warp`` interpolates without border padding), ``0.5`` the pixels' whole area.
+    Tissue that entered the field of view has its source outside the reference image.
+    """
+    if isinstance(flow, np.ndarray):
+        _check_numpy_flow(flow, "flow")
+        return source_inside(flow_to_torch(flow), margin=margin).numpy()
+    _check_torch_flow(flow, "flow")
+    h, w = flow.shape[-2:]
+    src = identity_grid(h, w, device=flow.device, dtype=flow.dtype) + flow
+    x, y = src[..., 0, :, :], src[..., 1, :, :]
+    return (x >= -margin) & (x <= w - 1 + margin) & (y >= -margin) & (y <= h - 1 + margin)
 
 
 def flow_to_color(*flows) -> np.ndarray | tuple[np.ndarray, ...]:

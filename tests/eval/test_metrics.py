@@ -2,7 +2,8 @@
 
 import torch
 
-from usflow.eval.metrics import end_point_error, folding_percent, registration_metrics, source_inside, vessel_iou
+from usflow.eval.metrics import end_point_error, folding_percent, registration_metrics, vessel_iou
+from usflow.flow import source_inside
 
 
 def test_end_point_error_region_and_empty_region():

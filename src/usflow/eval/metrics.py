@@ -9,7 +9,7 @@ from __future__ import annotations
 import torch
 from pytorch_msssim import ssim as _ssim
 
-from usflow.flow import identity_grid, jacobian_determinant, warp
+from usflow.flow import jacobian_determinant, source_inside, warp
 
 SSIM_WIN = 11
 
@@ -19,17 +19,6 @@ def ssim(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     if min(a.shape[-2:]) < SSIM_WIN:
         raise ValueError(f"ssim: images must be at least {SSIM_WIN} px per side, got {tuple(a.shape[-2:])}")
     return _ssim(a.float(), b.float(), data_range=1.0, size_average=False, win_size=SSIM_WIN)
-
-
-def source_inside(flow: torch.Tensor) -> torch.Tensor:
-    """``(B, H, W)`` bool: pixels whose source ``x + flow(x)`` lies inside the image.
-
-    Tissue that entered the field of view (from below under compression, from the side when
-    scanning) has no counterpart in the reference image; ground-truth errors exclude it.
-    """
-    _, _, h, w = flow.shape
-    src = identity_grid(h, w, device=flow.device, dtype=flow.dtype)[None] + flow
-    return (src[:, 0] >= 0) & (src[:, 0] <= w - 1) & (src[:, 1] >= 0) & (src[:, 1] <= h - 1)
 
 
 def end_point_error(flow: torch.Tensor, gt: torch.Tensor, region: torch.Tensor | None = None) -> torch.Tensor:
@@ -74,7 +63,7 @@ def registration_metrics(batch: dict, flow: torch.Tensor) -> dict[str, torch.Ten
         out["f_ssim"] = ssim(reconstructed * features, batch["deformed"] * features)
     if "flow" in batch:
         gt = batch["flow"]
-        inside = source_inside(gt)
+        inside = source_inside(gt)  # tissue that entered the view has no counterpart in the reference
         out["epe"] = end_point_error(flow, gt, inside)
         if "mask_deformed" in batch:
             out["epe_vessel"] = end_point_error(flow, gt, inside & (batch["mask_deformed"] > 0))

@@ -23,6 +23,7 @@ from numbers import Integral
 
 import numpy as np
 
+from usflow.flow import source_inside
 from usflow.sim.anatomy import Anatomy, generate_anatomy
 from usflow.sim.bmode import BModeImager
 from usflow.sim.config import PhantomConfig
@@ -59,10 +60,7 @@ class SimFrame:
         """(H, W) bool: pixels whose ground truth ``x + flow(x)`` lies inside the reference image (its pixel
         area, ``[-0.5, W - 0.5] × [-0.5, H - 0.5]``); the others show tissue the reference frame did not
         image (pushed up from below, or entering from the side while scanning)."""
-        h, w = self.flow.shape[:2]
-        target_x = np.arange(w)[None, :] + self.flow[..., 0]
-        target_y = np.arange(h)[:, None] + self.flow[..., 1]
-        return (np.abs(target_x - (w - 1) / 2) <= w / 2) & (np.abs(target_y - (h - 1) / 2) <= h / 2)
+        return source_inside(self.flow, margin=0.5)
 
 
 class PhantomScene:
