@@ -2,7 +2,10 @@
 
 import torch
 
-from usflow.eval.metrics import end_point_error, folding_percent, registration_metrics, vessel_iou
+import numpy as np
+import pytest
+
+from usflow.eval.metrics import end_point_error, folding_percent, registration_metrics, vessel_iou, zncc
 from usflow.flow import source_inside
 
 
@@ -41,3 +44,20 @@ def test_registration_metrics_keys_follow_the_batch():
     batch.update(flow=torch.zeros(2, 2, 32, 32), mask_reference=torch.ones(2, 32, 32, dtype=torch.long), mask_deformed=torch.ones(2, 32, 32, dtype=torch.long))
     out = registration_metrics(batch, torch.zeros(2, 2, 32, 32))
     assert set(out) == {"ssim", "folding_pct", "epe", "epe_vessel", "vessel_iou"} and out["epe"].shape == (2,)
+
+
+def test_zncc_eq_3_11():
+    rng = np.random.default_rng(0)
+    a = rng.random((32, 32))
+    assert zncc(a, a) == pytest.approx(1.0)
+    assert zncc(a, -a) == pytest.approx(-1.0)
+    assert zncc(a, 3 * a + 7) == pytest.approx(1.0)  # invariant to gain and offset
+    assert abs(zncc(a, rng.random((32, 32)))) < 0.1
+    assert zncc(a, np.ones((32, 32))) == 0.0
+    mask = np.zeros((32, 32), bool)
+    mask[:16] = True
+    b = a.copy()
+    b[16:] = rng.random((16, 32))  # differs only outside the mask
+    assert zncc(a, b, mask) == pytest.approx(1.0) and zncc(a, b) < 0.9
+    with pytest.raises(ValueError, match="one shape"):
+        zncc(a, a[:-1])

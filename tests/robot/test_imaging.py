@@ -4,7 +4,8 @@ from scipy.spatial.transform import Rotation
 
 from usflow.robot.contact import ContactModel
 from usflow.robot.frames import probe_orientation, transform
-from usflow.robot.imaging import CouplingModel, ScanImager, zncc
+from usflow.eval.metrics import zncc
+from usflow.robot.imaging import CouplingModel, ScanImager
 
 from .conftest import cylinder, exact_trajectory, flat
 
@@ -21,17 +22,6 @@ def _pose(surface, depth, tilt=np.zeros(3), uv=np.zeros(2)):
 def scene():
     sim = pytest.importorskip("usflow.sim", reason="the phantom simulator (usflow.sim) is not available")
     return sim.PhantomScene(0, sim.PhantomConfig(image_size=64))
-
-
-def test_zncc_eq_3_11(rng):
-    a = rng.random((32, 32))
-    assert zncc(a, a) == pytest.approx(1.0)
-    assert zncc(a, -a) == pytest.approx(-1.0)
-    assert zncc(a, 3 * a + 7) == pytest.approx(1.0)  # invariant to gain and offset
-    assert abs(zncc(a, rng.random((32, 32)))) < 0.1
-    assert zncc(a, np.ones((32, 32))) == 0.0
-    with pytest.raises(ValueError, match="one shape"):
-        zncc(a, a[:-1])
 
 
 def test_coupling_needs_pressure_and_alignment():

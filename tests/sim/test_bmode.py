@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from usflow.eval.metrics import zncc
 from usflow.sim import PhantomConfig, PhantomScene
 from usflow.sim.bmode import BModeImager
 from usflow.sim.psf import FWHM, axial_sigma_mm, lateral_sigma_mm, resolution_cell_mm2
@@ -101,12 +102,8 @@ def test_speckle_moves_with_the_tissue():
     a = scene.render(8.0, 0.0).image.astype(float)
     b = scene.render(8.0, shift * CONFIG.pixel_spacing_mm).image.astype(float)
 
-    def ncc(p, q):
-        p, q = p - p.mean(), q - q.mean()
-        return (p * q).sum() / np.sqrt((p * p).sum() * (q * q).sum())
-
     # moving the probe right moves the tissue left in the image: the speckle follows it (it is not a
     # texture fixed to the image grid) and stays correlated
-    follows = ncc(a[:, shift:], b[:, :-shift])
+    follows = zncc(a[:, shift:], b[:, :-shift])
     assert follows > 0.8
-    assert follows > ncc(a[:, shift:], b[:, shift:]) + 0.25
+    assert follows > zncc(a[:, shift:], b[:, shift:]) + 0.25

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from usflow.eval.metrics import zncc
 from usflow.flow import jacobian_determinant, warp
 from usflow.sim import PhantomConfig, simulate_palpation
 
@@ -24,12 +25,6 @@ def _frame_near(seq, force):
 
 def _iou(a, b):
     return (a & b).sum() / (a | b).sum()
-
-
-def _ncc(a, b, mask):
-    a, b = a[mask].astype(float), b[mask].astype(float)
-    a, b = a - a.mean(), b - b.mean()
-    return float((a * b).sum() / np.sqrt((a * a).sum() * (b * b).sum()))
 
 
 def _area(frame, label):
@@ -61,8 +56,8 @@ def test_gt_flow_registers_the_speckle(seq):
     frame = _frame_near(seq, 10.0)
     ref = seq.frames[0]
     inside = frame.inside_reference
-    registered = _ncc(warp(ref.image, frame.flow), frame.image, inside)
-    unregistered = _ncc(ref.image, frame.image, inside)
+    registered = zncc(warp(ref.image, frame.flow), frame.image, inside)
+    unregistered = zncc(ref.image, frame.image, inside)
     assert registered > 0.5
     assert registered > unregistered + 0.3
 

@@ -3,14 +3,9 @@
 import numpy as np
 import pytest
 
+from usflow.eval.metrics import zncc
 from usflow.flow import warp
 from usflow.sim import PhantomConfig, PhantomScene, simulate_scanning
-
-
-def _ncc(a, b, mask):
-    a, b = a[mask].astype(float), b[mask].astype(float)
-    a, b = a - a.mean(), b - b.mean()
-    return float((a * b).sum() / np.sqrt((a * a).sum() * (b * b).sum()))
 
 
 def _same(f, g):
@@ -71,9 +66,9 @@ def test_scanning_ground_truth_registers(scan):
     ref = scan.frames[0]
     for frame in scan.frames[4::5]:
         overlap = frame.inside_reference
-        registered = _ncc(warp(ref.image, frame.flow), frame.image, overlap)
+        registered = zncc(warp(ref.image, frame.flow), frame.image, overlap)
         assert registered > 0.6
-        assert registered > _ncc(ref.image, frame.image, overlap) + 0.3
+        assert registered > zncc(ref.image, frame.image, overlap) + 0.3
 
 
 def test_scanning_tissue_enters_from_the_side(scan):

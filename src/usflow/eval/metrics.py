@@ -1,11 +1,13 @@
 """Per-pair registration metrics, batched: image similarity, ground-truth error, folding, mask overlap.
 
-All functions take torch batches: images ``(B, 1, H, W)`` in [0, 1], flows ``(B, 2, H, W)`` (project
-convention, :mod:`usflow.flow`), masks ``(B, H, W)`` int labels; they return ``(B,)`` tensors.
+The registration metrics take torch batches: images ``(B, 1, H, W)`` in [0, 1], flows ``(B, 2, H, W)``
+(project convention, :mod:`usflow.flow`), masks ``(B, H, W)`` int labels; they return ``(B,)`` tensors.
+:func:`zncc` compares two numpy images (thesis Eq 3.11; the scan experiment and the simulator's tests).
 """
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from pytorch_msssim import ssim as _ssim
 
@@ -45,6 +47,20 @@ def vessel_iou(mask_reference: torch.Tensor, mask_deformed: torch.Tensor, flow: 
     inter = (warped & truth).sum(dim=(1, 2)).float()
     union = (warped | truth).sum(dim=(1, 2)).float()
     return torch.where(union > 0, inter / union.clamp(min=1), torch.full_like(union, float("nan")))
+
+
+def zncc(reference: np.ndarray, target: np.ndarray, mask: np.ndarray | None = None) -> float:
+    """Zero-normalised cross-correlation (thesis Eq 3.11) of two 2-D images of one shape, in [−1, 1],
+    over ``mask`` (``(H, W)`` bool) if given; 0 when either image is constant there."""
+    reference = np.asarray(reference, dtype=float)
+    target = np.asarray(target, dtype=float)
+    if reference.shape != target.shape or reference.ndim != 2:
+        raise ValueError(f"reference and target must be 2-D images of one shape, got {reference.shape} and {target.shape}")
+    if mask is not None:
+        reference, target = reference[mask], target[mask]
+    a, b = reference - reference.mean(), target - target.mean()
+    denom = np.sqrt((a * a).sum() * (b * b).sum())
+    return float((a * b).sum() / denom) if denom > 0 else 0.0
 
 
 def registration_metrics(batch: dict, flow: torch.Tensor) -> dict[str, torch.Tensor]:

@@ -24,23 +24,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from usflow.eval.metrics import zncc
 from usflow.robot.contact import ContactModel, face_points
 from usflow.robot.surfaces import Surface
 from usflow.robot.trajectories import Trajectory
 
-__all__ = ["zncc", "CouplingModel", "ScanImager", "ImagingResult"]
-
-
-def zncc(reference: np.ndarray, target: np.ndarray) -> float:
-    """Eq 3.11: zero-normalised cross-correlation of two images of the same shape, in [−1, 1]
-    (0 when either image is constant)."""
-    reference = np.asarray(reference, dtype=float)
-    target = np.asarray(target, dtype=float)
-    if reference.shape != target.shape or reference.ndim != 2:
-        raise ValueError(f"reference and target must be 2-D images of one shape, got {reference.shape} and {target.shape}")
-    a, b = reference - reference.mean(), target - target.mean()
-    denom = np.sqrt((a * a).sum() * (b * b).sum())
-    return float((a * b).sum() / denom) if denom > 0 else 0.0
+__all__ = ["CouplingModel", "ScanImager", "ImagingResult"]
 
 
 @dataclass(frozen=True)
