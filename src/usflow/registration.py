@@ -16,6 +16,7 @@ from usflow.baselines import DISRegistrar, FarnebackRegistrar, IdentityRegistrar
 from usflow.baselines.base import Registrar
 from usflow.baselines.demons import DemonsRegistrar
 from usflow.flow import flow_to_numpy, flow_to_torch
+from usflow.torch_files import load_torch_file
 
 CLASSICAL = {"farneback": FarnebackRegistrar, "dis": DISRegistrar, "demons": DemonsRegistrar, "identity": IdentityRegistrar}
 METHODS = ("uraft", *CLASSICAL)
@@ -101,17 +102,12 @@ def read_checkpoint(checkpoint: str | Path) -> dict:
     Read once per file version (path and modification time), so a retrained checkpoint is re-read.
     """
     path = Path(checkpoint)
-    if not path.is_file():
-        raise FileNotFoundError(f"checkpoint={path}: no such file")
-    return _read_checkpoint(path, path.stat().st_mtime_ns)
+    return _read_checkpoint(path, path.stat().st_mtime_ns if path.is_file() else None)
 
 
 @lru_cache(maxsize=4)
-def _read_checkpoint(path: Path, mtime_ns: int) -> dict:
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # torch raises several types for corrupt or foreign files
-        raise ValueError(f"checkpoint={path}: not a readable checkpoint ({type(err).__name__})") from None
+def _read_checkpoint(path: Path, mtime_ns: int | None) -> dict:
+    ckpt = load_torch_file(path, argument="checkpoint", expected="a usflow training checkpoint")
     if not isinstance(ckpt, dict) or "registrar" not in ckpt or "state_dict" not in ckpt:
         raise ValueError(f"checkpoint={path}: not a usflow registration checkpoint (no 'registrar' entry)")
     return ckpt

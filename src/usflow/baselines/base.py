@@ -36,7 +36,7 @@ class PairwiseRegistrar(Registrar):
 
     @torch.no_grad()
     def forward(self, deformed: torch.Tensor, reference: torch.Tensor) -> torch.Tensor:
-        _check_pair_batch(deformed, reference)
+        check_pair_batch(deformed, reference)
         to_u8 = lambda t: (t.detach().clamp(0, 1) * 255).round().to(torch.uint8).cpu().numpy()  # noqa: E731
         d, r = to_u8(deformed[:, 0]), to_u8(reference[:, 0])
         flows = [flow_to_torch(self.register_pair(d[i], r[i])) for i in range(d.shape[0])]
@@ -47,12 +47,13 @@ class IdentityRegistrar(Registrar):
     """Zero flow: the "no registration" row of every table."""
 
     def forward(self, deformed: torch.Tensor, reference: torch.Tensor) -> torch.Tensor:
-        _check_pair_batch(deformed, reference)
+        check_pair_batch(deformed, reference)
         b, _, h, w = deformed.shape
         return deformed.new_zeros((b, 2, h, w))
 
 
-def _check_pair_batch(deformed: torch.Tensor, reference: torch.Tensor) -> None:
+def check_pair_batch(deformed: torch.Tensor, reference: torch.Tensor) -> None:
+    """Every registrar's input check: two ``(B, 1, H, W)`` tensors of one shape."""
     if deformed.ndim != 4 or deformed.shape[1] != 1 or deformed.shape != reference.shape:
         raise ValueError(
             f"registrar: expected deformed and reference of the same shape (B, 1, H, W), "

@@ -18,7 +18,8 @@ import torch.nn.functional as F
 from torchvision.models.optical_flow import raft_large, raft_small
 from torchvision.models.optical_flow._utils import make_coords_grid, upsample_flow
 
-from usflow.baselines.base import Registrar
+from usflow.baselines.base import Registrar, check_pair_batch
+from usflow.torch_files import load_torch_file
 
 VARIANTS = {"raft_small": raft_small, "raft_large": raft_large}
 
@@ -56,11 +57,7 @@ class RAFTRegistrar(Registrar):
         flow_init: torch.Tensor | None = None,
     ) -> list[torch.Tensor]:
         """Flows ``(B, 2, H, W)`` after each of ``num_iters`` updates, optionally from ``flow_init`` ``(B, 2, H, W)``."""
-        if deformed.ndim != 4 or deformed.shape[1] != 1 or deformed.shape != reference.shape:
-            raise ValueError(
-                f"RAFTRegistrar: expected deformed and reference (B, 1, H, W) of one shape, "
-                f"got {tuple(deformed.shape)} and {tuple(reference.shape)}"
-            )
+        check_pair_batch(deformed, reference)
         if flow_init is not None and flow_init.shape != (deformed.shape[0], 2, *deformed.shape[-2:]):
             raise ValueError(f"flow_init: expected {(deformed.shape[0], 2, *deformed.shape[-2:])}, got {tuple(flow_init.shape)}")
         h, w = deformed.shape[-2:]
@@ -99,13 +96,7 @@ class RAFTRegistrar(Registrar):
 
 def load_raft_weights(raft: torch.nn.Module, path: str | Path, variant: str) -> None:
     """Load a torchvision RAFT state dict from a local file (never a download); clear errors otherwise."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"model.pretrained={path}: no such file (a torchvision {variant} state dict, e.g. raft_large_C_T_SKHT_K)")
-    try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # torch raises several types for a corrupt or foreign file
-        raise ValueError(f"model.pretrained={path}: not a readable torch state dict ({type(err).__name__})") from None
+    state = load_torch_file(path, argument="model.pretrained", expected=f"a torchvision {variant} state dict")
     state = state.get("state_dict", state) if isinstance(state, dict) else state
     if not isinstance(state, dict):
         raise ValueError(f"model.pretrained={path}: expected a state dict, got {type(state).__name__}")
