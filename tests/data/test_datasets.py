@@ -101,3 +101,13 @@ def test_random_crop_is_shared_by_every_array(tiny_dataset):
     assert torch.equal(full["flow"][:, top : top + 32, left : left + 32], crop["flow"])
     with pytest.raises(ValueError, match="crop_size"):
         ForcePairDataset(train, PairSpec(2.0, 10.0), crop_size=100)
+
+
+def test_sift_maps_are_binary_and_computed_once_per_frame(tiny_dataset):
+    train = read_dataset(tiny_dataset).split("train")
+    ds = ForcePairDataset(train, PairSpec(2.0, (4.0, 12.0)), feature_radius=4)
+    first, second = ds[0], ds[1]  # two pairs of one sequence share their reference frame
+    assert first["features_reference"].shape == (1, 64, 64)
+    assert set(first["features_deformed"].unique().tolist()) <= {0.0, 1.0}
+    assert torch.equal(first["features_reference"], second["features_reference"])
+    assert len(ds._feature_maps) == 3  # the reference and two deformed frames

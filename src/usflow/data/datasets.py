@@ -103,9 +103,16 @@ class ForcePairDataset(Dataset):
             )
         self.has_masks = all(seq.has_masks for seq in sequences)
         self.has_flow = all(seq.has_flow for seq in sequences)
+        self._feature_maps: dict[tuple[int, int], np.ndarray] = {}  # (sequence, row) → bool (H, W)
 
     def __len__(self) -> int:
         return len(self.pairs)
+
+    def _feature_map(self, s: int, row: int, image: np.ndarray) -> torch.Tensor:
+        """SIFT map ``(1, H, W)`` of a frame, computed once (a reference frame serves many pairs)."""
+        if (s, row) not in self._feature_maps:
+            self._feature_maps[(s, row)] = sift_feature_map(image, radius=self.feature_radius) > 0
+        return torch.from_numpy(self._feature_maps[(s, row)].astype(np.float32))[None]
 
     def __getitem__(self, index: int) -> dict:
         s, r, d = self.pairs[index]
@@ -118,9 +125,8 @@ class ForcePairDataset(Dataset):
             "sequence": seq.name,
         }
         if self.feature_radius:
-            for key in ("reference", "deformed"):
-                fmap = sift_feature_map(item[key][0].numpy(), radius=self.feature_radius)
-                item[f"features_{key}"] = torch.from_numpy(fmap)[None]
+            for key, row in (("reference", r), ("deformed", d)):
+                item[f"features_{key}"] = self._feature_map(s, row, item[key][0].numpy())
         if self.has_masks:
             item["mask_reference"] = torch.from_numpy(seq.load_mask(r).astype(np.int64))
             item["mask_deformed"] = torch.from_numpy(seq.load_mask(d).astype(np.int64))
