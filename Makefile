@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test install bench clean-venv
+.PHONY: demo test install bench uraft clean-venv
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -24,6 +24,18 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) bench/bench_sim.py
+
+# U-RAFT from nothing (docs/registration.md): synthetic-warp pre-training, unsupervised fine-tuning,
+# then the registration table with the result. Never writes into an existing URAFT_DIR.
+URAFT_DIR ?= outputs/uraft_synthinit
+URAFT_LOSS ?= us
+uraft: $(STAMP)
+	@test ! -e $(URAFT_DIR) || { echo "$(URAFT_DIR) exists: move it away or set URAFT_DIR=<new folder>"; exit 1; }
+	$(PY) train.py experiment=uraft_pretrain test=false paths.output_dir=$(URAFT_DIR)/pretrain
+	$(PY) train.py experiment=uraft_finetune loss=$(URAFT_LOSS) paths.output_dir=$(URAFT_DIR)/finetune \
+		model.net.pretrained=$(URAFT_DIR)/pretrain/checkpoints/last.ckpt
+	$(PY) eval.py paths.output_dir=$(URAFT_DIR)/eval \
+		"ckpt_path=[$(URAFT_DIR)/pretrain/checkpoints/last.ckpt,$(URAFT_DIR)/finetune/checkpoints/last.ckpt]"
 
 clean-venv:
 	rm -rf $(VENV)

@@ -1,5 +1,6 @@
 # U-RAFT: torchvision RAFT + spatial-transformer warp, trained unsupervised (loss=us|cyclic|fa_cyclic).
-# model.pretrained=PATH starts from a local torchvision RAFT state dict (the thesis starts from KITTI).
+# model.net.pretrained=PATH starts from a local torchvision RAFT state dict (the thesis starts from KITTI)
+# or a usflow checkpoint (experiment=uraft_pretrain: synthetic-warp pre-training, docs/registration.md).
 _target_: usflow.tasks.registration.RegistrationTask
 name: uraft_${oc.select:loss.kind,untrained}
 net:
@@ -7,6 +8,7 @@ net:
   variant: raft_small
   pretrained: null
   num_iters: 8
+  init_method: null   # dis | farneback: refine that classical flow instead of starting from zero
 loss: ${loss}
 # RAFT's own recipe (AdamW + OneCycle, clip 1); the thesis used SGD lr 1e-4, batch 12, 150 epochs from KITTI
 optimizer:

@@ -90,10 +90,7 @@ def _registrar(method: str, checkpoint: str | None, num_iters: int) -> Registrar
         raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
     if checkpoint is None:
         raise ValueError("checkpoint: method='uraft' needs a trained checkpoint (outputs/.../checkpoints/*.ckpt)")
-    net = load_registrar(checkpoint)
-    if hasattr(net, "num_iters"):
-        net.num_iters = num_iters
-    return net
+    return load_registrar(checkpoint, num_iters=num_iters)
 
 
 def read_checkpoint(checkpoint: str | Path) -> dict:
@@ -113,11 +110,18 @@ def _read_checkpoint(path: Path, mtime_ns: int | None) -> dict:
     return ckpt
 
 
-def load_registrar(checkpoint: str | Path) -> Registrar:
-    """The network of a training checkpoint, rebuilt from what the checkpoint records, in eval mode."""
+def load_registrar(checkpoint: str | Path, *, num_iters: int | None = None) -> Registrar:
+    """The network of a training checkpoint, rebuilt from what the checkpoint records, in eval mode.
+
+    ``num_iters``: update iterations of an iterative network (RAFT) at test time; ``None`` keeps the
+    training value. RAFT is usually trained with few iterations and tested with more.
+    """
     ckpt = read_checkpoint(checkpoint)
     module_name, _, class_name = ckpt["registrar"]["target"].rpartition(".")
-    net = getattr(importlib.import_module(module_name), class_name)(**ckpt["registrar"]["kwargs"])
+    kwargs = dict(ckpt["registrar"]["kwargs"])
+    if num_iters is not None and "num_iters" in kwargs:
+        kwargs["num_iters"] = num_iters
+    net = getattr(importlib.import_module(module_name), class_name)(**kwargs)
     state = {k.removeprefix("net."): v for k, v in ckpt["state_dict"].items() if k.startswith("net.")}
     net.load_state_dict(state)
     return net.eval()

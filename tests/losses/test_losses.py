@@ -8,6 +8,7 @@ from usflow.data.sift import sift_feature_map
 from usflow.flow import warp
 from usflow.losses.registration import UnsupervisedRegistrationLoss
 from usflow.losses.similarity import ms_ssim_loss, ms_ssim_window
+from usflow.losses.supervised import SupervisedFlowLoss
 from usflow.losses.smoothness import second_order_smoothness
 from usflow.models.raft import RAFTRegistrar
 
@@ -110,3 +111,33 @@ def test_blurred_scales_widen_the_capture_range():
     assert abs(gradient_x((3.0, 6.0))) > 3 * abs(gradient_x(()))
     with pytest.raises(ValueError, match="blur_sigmas"):
         UnsupervisedRegistrationLoss(blur_sigmas=(0.0,))
+
+
+def test_supervised_loss_decreases_and_masks_invalid_pixels():
+    torch.manual_seed(0)
+    batch = _tiny_batch("us")
+    batch["flow"] = torch.zeros(2, 2, 64, 64)
+    batch["flow"][:, 0], batch["flow"][:, 1] = 1.5, -1.0
+    net = RAFTRegistrar(num_iters=2)
+    loss_fn = SupervisedFlowLoss(gamma=0.8)
+    opt = torch.optim.Adam(net.parameters(), lr=2e-4)
+    losses = []
+    for _ in range(8):
+        terms = loss_fn(net=net, batch=batch)
+        opt.zero_grad()
+        terms["loss"].backward()
+        opt.step()
+        losses.append(float(terms["loss"].detach()))
+    assert np.mean(losses[-3:]) < 0.7 * losses[0]
+    # pixels outside `valid` do not count: a wrong flow there changes nothing
+    fixed = lambda flow: type("Fixed", (), {"iterations": lambda self, d, r: [flow]})()  # noqa: E731
+    valid = torch.zeros(2, 64, 64, dtype=torch.bool)
+    valid[:, :, :32] = True
+    wrong = batch["flow"].clone()
+    wrong[..., 32:] += 10.0
+    masked = SupervisedFlowLoss()(net=fixed(wrong), batch={**batch, "valid": valid})
+    assert float(masked["loss"]) == pytest.approx(0.0, abs=1e-6) and float(masked["epe"]) == pytest.approx(0.0, abs=1e-6)
+    with pytest.raises(KeyError, match="ground-truth 'flow'"):
+        SupervisedFlowLoss()(net=net, batch=_tiny_batch("us"))
+    with pytest.raises(ValueError, match="gamma"):
+        SupervisedFlowLoss(gamma=0.0)

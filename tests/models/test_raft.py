@@ -52,3 +52,31 @@ def test_bad_inputs_and_weights(tmp_path):
     good = tmp_path / "small.pth"
     torch.save(RAFTRegistrar().raft.state_dict(), good)
     assert RAFTRegistrar(pretrained=str(good)).variant == "raft_small"
+
+
+def test_weights_from_a_usflow_checkpoint(tmp_path):
+    """model.net.pretrained also takes a training checkpoint (synthetic-warp pre-training → fine-tuning)."""
+    torch.manual_seed(1)
+    trained = RAFTRegistrar()
+    ckpt = tmp_path / "last.ckpt"
+    torch.save({"state_dict": {f"net.raft.{k}": v for k, v in trained.raft.state_dict().items()}}, ckpt)
+    loaded = RAFTRegistrar(pretrained=str(ckpt))
+    for (name, a), b in zip(trained.raft.state_dict().items(), loaded.raft.state_dict().values()):
+        assert torch.equal(a, b), name
+
+
+def test_classical_initialiser_starts_from_its_flow():
+    torch.manual_seed(0)
+    ref = torch.nn.functional.avg_pool2d(torch.rand(1, 1, 128, 128), 5, 1, 2)
+    gt = torch.zeros(1, 2, 128, 128)
+    gt[:, 0], gt[:, 1] = 4.0, -3.0
+    deformed = warp(ref, gt)
+    err = lambda f: float((f - gt)[..., 16:-16, 16:-16].norm(dim=1).mean())  # noqa: E731
+    plain = RAFTRegistrar(num_iters=1).eval()
+    refined = RAFTRegistrar(num_iters=1, init_method="dis").eval()
+    refined.load_state_dict(plain.state_dict())
+    with torch.no_grad():
+        assert err(refined(deformed, ref)) < 0.5 * err(plain(deformed, ref))
+    assert refined.config["init_method"] == "dis"
+    with pytest.raises(ValueError, match="init_method"):
+        RAFTRegistrar(init_method="lucas_kanade")

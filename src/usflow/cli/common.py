@@ -6,9 +6,17 @@ import logging
 
 import lightning as L
 from hydra.utils import instantiate
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 log = logging.getLogger("usflow")
+
+
+def _required(setting: str):
+    """``${usflow.required:'key=VALUE'}`` in a config: a value the user must give on the command line."""
+    raise ValueError(f"this configuration needs {setting} on the command line")
+
+
+OmegaConf.register_new_resolver("usflow.required", _required, replace=True)
 
 
 def instantiate_group(cfg: DictConfig | None) -> list:

@@ -26,7 +26,7 @@ def evaluate(cfg: DictConfig) -> list[dict]:
     out_dir = Path(cfg.paths.output_dir)
     datamodule = instantiate(cfg.data)
     tasks = [instantiate(method_cfg) for method_cfg in cfg.methods.values()]
-    tasks += [checkpoint_task(path) for path in _as_list(cfg.get("ckpt_path"))]
+    tasks += [checkpoint_task(path, num_iters=cfg.get("ckpt_num_iters")) for path in _as_list(cfg.get("ckpt_path"))]
     rows = []
     for task in tasks:
         log.info("evaluating %s", task.name)
@@ -55,10 +55,11 @@ def ground_truth_rows(datamodule) -> list[dict]:
     return summarise("ground truth", results)
 
 
-def checkpoint_task(path: str) -> RegistrationTask:
-    """A test-only task around the network of a training checkpoint, named as it was trained."""
+def checkpoint_task(path: str, *, num_iters: int | None = None) -> RegistrationTask:
+    """A test-only task around the network of a training checkpoint, named as it was trained
+    (``num_iters``: RAFT iterations at test, ``None`` = as trained)."""
     name = read_checkpoint(path).get("hyper_parameters", {}).get("name", Path(path).stem)
-    return RegistrationTask(load_registrar(path), name=name)
+    return RegistrationTask(load_registrar(path, num_iters=num_iters), name=name)
 
 
 def _as_list(value) -> list[str]:

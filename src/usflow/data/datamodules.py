@@ -12,6 +12,7 @@ from torch.utils.data import DataLoader, Dataset
 from usflow.data.datasets import ForcePairDataset, ForceSequenceDataset, PairSpec, SegmentationDataset
 from usflow.data.format import UltrasoundDataset, read_dataset
 from usflow.data.generate import ensure_dataset
+from usflow.data.synthetic import SyntheticWarpDataset, WarpDistribution
 
 
 class UltrasoundDataModule(L.LightningDataModule, ABC):
@@ -127,6 +128,31 @@ class RegistrationDataModule(UltrasoundDataModule):
             self._loader(ForcePairDataset(test, spec, feature_radius=self.feature_radius), shuffle=False)
             for spec in self.test_specs.values()
         ]
+
+
+class SyntheticWarpDataModule(RegistrationDataModule):
+    """Training on synthetic warps of the train split's frames (images only, :mod:`usflow.data.synthetic`);
+    validation and test on the real force pairs, like :class:`RegistrationDataModule`.
+
+    ``warps``: :class:`~usflow.data.synthetic.WarpDistribution` kwargs; ``train_length``: pairs per epoch.
+    """
+
+    def __init__(self, root: str | None = None, *, warps: dict | None = None, train_length: int = 20000, warp_seed: int = 0, **kwargs):
+        super().__init__(root, **kwargs)
+        self.distribution = WarpDistribution(**_plain(warps or {}))
+        self.train_length = train_length
+        self.warp_seed = warp_seed
+
+    def build(self, split: str) -> Dataset:
+        if split != "train":
+            return super().build(split)
+        return SyntheticWarpDataset(
+            self.dataset.split("train"),
+            length=self.train_length,
+            crop_size=self.train_crop,
+            distribution=self.distribution,
+            seed=self.warp_seed,
+        )
 
 
 class ForceSequenceDataModule(UltrasoundDataModule):

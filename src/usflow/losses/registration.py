@@ -53,13 +53,13 @@ class UnsupervisedRegistrationLoss(nn.Module):
     def forward(self, *, net, batch: dict) -> dict[str, torch.Tensor]:
         i_d, i_r = batch["deformed"], batch["reference"]
         m_d, m_r = self._feature_maps(batch)
-        flows_dr = _iterations(net, i_d, i_r)
+        flows_dr = iteration_flows(net, i_d, i_r)
         forward_terms = self._sequence(i_d, i_r, flows_dr, m_d)
         out = {"similarity": forward_terms[0], "smoothness": forward_terms[1]}
         out["loss"] = self.beta * forward_terms[0] + (1 - self.beta) * forward_terms[1]
         if self.kind != "us":
             reconstructed_d = warp(i_r, flows_dr[-1])
-            flows_rd = _iterations(net, i_r, reconstructed_d)
+            flows_rd = iteration_flows(net, i_r, reconstructed_d)
             sim, smooth = self._sequence(i_r, reconstructed_d, flows_rd, m_r)
             out["cycle"] = self.beta * sim + (1 - self.beta) * smooth
             out["loss"] = out["loss"] + out["cycle"]
@@ -67,9 +67,7 @@ class UnsupervisedRegistrationLoss(nn.Module):
 
     def _sequence(self, target, source, flows, feature_map):
         """Weighted over iterations: (1 − MS-SSIM(target·M, warp(source, u)·M), L_smooth(u))."""
-        n = len(flows)
-        weights = torch.tensor([self.gamma ** (n - 1 - i) for i in range(n)])
-        weights = weights / weights.sum()
+        weights = sequence_weights(len(flows), self.gamma)
         similarity = smoothness = 0.0
         scales = [(target, source)] + [(_blur(target, s), _blur(source, s)) for s in self.blur_sigmas]
         for w, flow in zip(weights, flows):
@@ -95,7 +93,14 @@ def _blur(images: torch.Tensor, sigma: float) -> torch.Tensor:
     return gaussian_blur(images, [size, size], [sigma, sigma])
 
 
-def _iterations(net, deformed, reference) -> list[torch.Tensor]:
+def sequence_weights(n: int, gamma: float) -> torch.Tensor:
+    """RAFT's per-iteration weights ``γ^(n−1−i)``, ``(n,)``, normalised to sum to 1."""
+    weights = torch.tensor([gamma ** (n - 1 - i) for i in range(n)])
+    return weights / weights.sum()
+
+
+def iteration_flows(net, deformed, reference) -> list[torch.Tensor]:
+    """Every iteration's flow ``(B, 2, H, W)`` of ``net`` (one, for a registrar without ``iterations``)."""
     if hasattr(net, "iterations"):
         return net.iterations(deformed, reference)
     return [net(deformed, reference)]

@@ -7,6 +7,10 @@ which torchvision's own ``forward`` cannot. Inside the wrapper, grayscale ``[0, 
 ``min_size`` px (RAFT gives NaNs on very small inputs); flows are cropped back.
 
 RAFT's ``flow(image1=I_d, image2=I_r)`` satisfies ``I_d(x) ≈ I_r(x + u(x))``: the project convention.
+
+``init_method`` ("dis" or "farneback"): when no ``flow_init`` is given, RAFT starts from that classical
+method's flow instead of zero (computed without gradient), so the network learns — and at test
+applies — a refinement of it. Part of the network's recorded configuration, so checkpoints rebuild it.
 """
 
 from __future__ import annotations
@@ -19,25 +23,39 @@ from torchvision.models.optical_flow import raft_large, raft_small
 from torchvision.models.optical_flow._utils import make_coords_grid, upsample_flow
 
 from usflow.baselines.base import Registrar, check_pair_batch
+from usflow.baselines.opencv import DISRegistrar, FarnebackRegistrar
 from usflow.torch_files import load_torch_file
 
 VARIANTS = {"raft_small": raft_small, "raft_large": raft_large}
+INITIALISERS = {"dis": DISRegistrar, "farneback": FarnebackRegistrar}
 
 
 class RAFTRegistrar(Registrar):
     """``forward(deformed, reference, flow_init=None)`` → final flow ``(B, 2, H, W)``;
     :meth:`iterations` → the flow of every update iteration (for sequence losses)."""
 
-    def __init__(self, *, variant: str = "raft_small", pretrained: str | None = None, num_iters: int = 12, min_size: int = 128):
+    def __init__(
+        self,
+        *,
+        variant: str = "raft_small",
+        pretrained: str | None = None,
+        num_iters: int = 12,
+        min_size: int = 128,
+        init_method: str | None = None,
+    ):
         super().__init__()
         if variant not in VARIANTS:
             raise ValueError(f"variant: expected one of {', '.join(VARIANTS)}, got {variant!r}")
         if num_iters < 1:
             raise ValueError(f"num_iters: expected >= 1, got {num_iters}")
+        if init_method is not None and init_method not in INITIALISERS:
+            raise ValueError(f"init_method: expected null or one of {', '.join(INITIALISERS)}, got {init_method!r}")
         self.variant = variant
         self.num_iters = num_iters
         self.min_size = min_size
-        self.config = {"variant": variant, "num_iters": num_iters, "min_size": min_size}  # rebuilds it (no weights path)
+        self.initialiser = INITIALISERS[init_method]() if init_method else None
+        # rebuilds it (no weights path)
+        self.config = {"variant": variant, "num_iters": num_iters, "min_size": min_size, "init_method": init_method}
         self.raft = VARIANTS[variant](weights=None, progress=False)
         # Near-black ultrasound regions (lumens, shadows, masked images) drive activations subnormal,
         # which makes RAFT ~50x slower on CPUs; flushing them to zero changes no result that matters.
@@ -56,10 +74,13 @@ class RAFTRegistrar(Registrar):
         num_iters: int | None = None,
         flow_init: torch.Tensor | None = None,
     ) -> list[torch.Tensor]:
-        """Flows ``(B, 2, H, W)`` after each of ``num_iters`` updates, optionally from ``flow_init`` ``(B, 2, H, W)``."""
+        """Flows ``(B, 2, H, W)`` after each of ``num_iters`` updates, from ``flow_init`` ``(B, 2, H, W)`` if
+        given, else from the ``init_method`` flow, else from zero."""
         check_pair_batch(deformed, reference)
         if flow_init is not None and flow_init.shape != (deformed.shape[0], 2, *deformed.shape[-2:]):
             raise ValueError(f"flow_init: expected {(deformed.shape[0], 2, *deformed.shape[-2:])}, got {tuple(flow_init.shape)}")
+        if flow_init is None and self.initialiser is not None:
+            flow_init = self.initialiser(deformed, reference)  # no gradient (a classical method)
         h, w = deformed.shape[-2:]
         pad = _padding(h, w, self.min_size)
         image1 = _to_raft_input(deformed, pad)
@@ -94,12 +115,18 @@ class RAFTRegistrar(Registrar):
         return flows
 
 
+CHECKPOINT_PREFIX = "net.raft."  # RAFT's parameters in a usflow training checkpoint (RegistrationTask.net.raft)
+
+
 def load_raft_weights(raft: torch.nn.Module, path: str | Path, variant: str) -> None:
-    """Load a torchvision RAFT state dict from a local file (never a download); clear errors otherwise."""
-    state = load_torch_file(path, argument="model.pretrained", expected=f"a torchvision {variant} state dict")
+    """Load RAFT weights from a local file (never a download): a torchvision state dict or a usflow
+    training checkpoint of a RAFT registrar (e.g. ``experiment=uraft_pretrain``); clear errors otherwise."""
+    state = load_torch_file(path, argument="model.pretrained", expected=f"a torchvision {variant} state dict or usflow checkpoint")
     state = state.get("state_dict", state) if isinstance(state, dict) else state
     if not isinstance(state, dict):
         raise ValueError(f"model.pretrained={path}: expected a state dict, got {type(state).__name__}")
+    if any(k.startswith(CHECKPOINT_PREFIX) for k in state):
+        state = {k[len(CHECKPOINT_PREFIX) :]: v for k, v in state.items() if k.startswith(CHECKPOINT_PREFIX)}
     result = raft.load_state_dict(state, strict=False)
     if result.missing_keys or result.unexpected_keys:
         raise ValueError(
