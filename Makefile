@@ -25,17 +25,20 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) bench/bench_sim.py
 
-# U-RAFT from nothing (docs/registration.md): synthetic-warp pre-training, unsupervised fine-tuning,
-# then the registration table with the result. Never writes into an existing URAFT_DIR.
-URAFT_DIR ?= outputs/uraft_synthinit
-URAFT_LOSS ?= us
+# U-RAFT from nothing (docs/registration.md): U-RAFT `us` from scratch, then fine-tuned as a refinement
+# of DIS; the registration table with both; the final network exported alone. ~25 min on 2 CPU cores.
+# Never writes into an existing URAFT_DIR.
+URAFT_DIR ?= outputs/uraft
 uraft: $(STAMP)
 	@test ! -e $(URAFT_DIR) || { echo "$(URAFT_DIR) exists: move it away or set URAFT_DIR=<new folder>"; exit 1; }
-	$(PY) train.py experiment=uraft_pretrain test=false paths.output_dir=$(URAFT_DIR)/pretrain
-	$(PY) train.py experiment=uraft_finetune loss=$(URAFT_LOSS) paths.output_dir=$(URAFT_DIR)/finetune \
-		model.net.pretrained=$(URAFT_DIR)/pretrain/checkpoints/last.ckpt
+	$(PY) train.py experiment=uraft_phantom loss=us trainer.max_steps=1200 trainer.val_check_interval=300 \
+		test=false paths.output_dir=$(URAFT_DIR)/us
+	$(PY) train.py experiment=uraft_dis model.net.pretrained=$(URAFT_DIR)/us/checkpoints/best.ckpt \
+		test=false paths.output_dir=$(URAFT_DIR)/us_dis
 	$(PY) eval.py paths.output_dir=$(URAFT_DIR)/eval \
-		"ckpt_path=[$(URAFT_DIR)/pretrain/checkpoints/last.ckpt,$(URAFT_DIR)/finetune/checkpoints/last.ckpt]"
+		"ckpt_path=[$(URAFT_DIR)/us/checkpoints/best.ckpt,$(URAFT_DIR)/us_dis/checkpoints/best.ckpt]"
+	$(PY) -c "from usflow.registration import export_weights as e; \
+		print('weights:', e('$(URAFT_DIR)/us_dis/checkpoints/best.ckpt', '$(URAFT_DIR)/uraft_us_dis.pt'))"
 
 clean-venv:
 	rm -rf $(VENV)

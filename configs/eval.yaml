@@ -17,7 +17,7 @@ defaults:
 task_name: eval
 task: registration   # which experiment's table to write
 ckpt_path: null      # trained U-RAFT checkpoint(s): a path or [a.ckpt, b.ckpt]; each adds a row per pair set
-ckpt_num_iters: 12   # RAFT update iterations at test (as usflow.register); null = as trained
+ckpt_num_iters: null   # RAFT update iterations at test; null = as trained (more did not help on the phantom)
 seed: 12345
 data:
   feature_radius: 8   # SIFT maps for the F-SSIM column

@@ -105,6 +105,7 @@ def test_train_uraft_then_eval_and_register_from_its_checkpoint(tiny_dataset, tm
 
     from usflow import register
     from usflow.data.format import read_dataset
+    from usflow.registration import export_weights
 
     out = tmp_path / "uraft"
     overrides = [
@@ -121,13 +122,19 @@ def test_train_uraft_then_eval_and_register_from_its_checkpoint(tiny_dataset, tm
     seq = read_dataset(tiny_dataset).split("test")[0]
     flow = register(seq.load_image(0), seq.load_image(3), method="uraft", checkpoint=str(ckpt), num_iters=2)
     assert flow.shape == (64, 64, 2) and flow.dtype == np.float32 and np.isfinite(flow).all()
+    weights = export_weights(ckpt, tmp_path / "weights" / "uraft.pt")  # the network alone
+    assert weights.stat().st_size < 0.5 * ckpt.stat().st_size
+    slim = register(seq.load_image(0), seq.load_image(3), method="uraft", checkpoint=str(weights), num_iters=2)
+    np.testing.assert_array_equal(slim, flow)
+    with pytest.raises(FileExistsError, match="exists"):
+        export_weights(ckpt, weights)
 
 
 def test_pretrain_on_synthetic_warps_then_finetune_from_its_checkpoint(tiny_dataset, tmp_path):
     """The two stages of `make uraft`: experiment=uraft_pretrain, then uraft_finetune from its checkpoint."""
     import numpy as np
 
-    from usflow.registration import load_registrar
+    from usflow.registration import load_registrar, read_checkpoint
 
     tiny = [
         f"data.root={tiny_dataset}", TINY_PAIRS, "logger=csv", "data.batch_size=2", "data.train_crop=48",
@@ -137,10 +144,11 @@ def test_pretrain_on_synthetic_warps_then_finetune_from_its_checkpoint(tiny_data
     metrics = train(_compose("train", ["experiment=uraft_pretrain", "test=false", "data.train_length=8", *tiny], pre))
     assert np.isfinite(metrics["train/epe"]) and "val/epe" in metrics
     ckpt = pre / "checkpoints" / "last.ckpt"
+    assert (pre / "checkpoints" / "best.ckpt").is_file() and read_checkpoint(ckpt)["global_step"] == 2
     fine = tmp_path / "finetune"
     with pytest.raises(Exception, match="needs model.net.pretrained="):  # the fine-tuning stage needs its start
         train(_compose("train", ["experiment=uraft_finetune", *tiny], fine))
     metrics = train(_compose("train", ["experiment=uraft_finetune", f"model.net.pretrained={ckpt}", *tiny], fine))
     assert "test/pairs_2N_10N/epe" in metrics and (fine / "results.md").is_file()
-    assert "uraft_us_synthinit" in (fine / "results.md").read_text()
+    assert "uraft_us_finetuned" in (fine / "results.md").read_text()
     assert load_registrar(fine / "checkpoints" / "last.ckpt").config["num_iters"] == 2

@@ -1,10 +1,13 @@
 """usflow.register: every classical method recovers a known smooth deformation; clear errors."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.ndimage import gaussian_filter
 
 from usflow import register, register_batch, warp
+from usflow.flow import flow_to_torch
 
 from .conftest import smooth_field
 
@@ -60,3 +63,35 @@ def test_bad_inputs(pair):
         register(ref, deformed, method="uraft", checkpoint="/nonexistent.ckpt")
     with pytest.raises(ValueError, match="only method='uraft' takes a warm start"):
         register(ref, deformed, method="dis", flow_init=np.zeros((96, 96, 2), np.float32))
+
+
+SHIPPED_WEIGHTS = Path(__file__).resolve().parents[1] / "weights" / "uraft_us_dis.pt"
+
+
+@pytest.fixture(scope="module")
+def phantom_compression():
+    """A 2 N → 10 N compression at a phantom location in none of the default dataset's splits."""
+    from usflow.sim import PhantomScene
+
+    scene = PhantomScene(seed=987)
+    reference, deformed = scene.render(2.0), scene.render(10.0)
+    return reference, deformed
+
+
+def test_shipped_uraft_registers_a_new_phantom_location(phantom_compression):
+    """The network `make uraft` trained (weights/, docs/registration.md) on an unseen anatomy: far better
+    than identity against the exact ground truth, and its vessel overlap at least DIS's, whose flow it refines."""
+    import torch
+
+    from usflow.eval.metrics import vessel_iou
+
+    reference, deformed = phantom_compression
+    inside = deformed.inside_reference
+    err = lambda f: float(np.linalg.norm(f - deformed.flow, axis=-1)[inside].mean())  # noqa: E731
+    flows = {m: register(reference.image, deformed.image, method=m) for m in ("identity", "dis")}
+    flows["uraft"] = register(reference.image, deformed.image, method="uraft", checkpoint=str(SHIPPED_WEIGHTS), num_iters=6)
+    assert err(flows["uraft"]) < 0.3 * err(flows["identity"])
+    masks = [torch.from_numpy(m.astype(np.int64))[None] for m in (reference.mask, deformed.mask)]
+    iou = {m: float(vessel_iou(*masks, flow_to_torch(f)[None])[0]) for m, f in flows.items()}
+    assert iou["uraft"] >= iou["dis"] - 0.01
+    assert float(np.abs(flows["uraft"] - flows["dis"]).mean()) > 0.1  # the network changes DIS's flow

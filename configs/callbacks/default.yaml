@@ -1,11 +1,20 @@
+# checkpoints/best.ckpt: the best validation ${optimized_metric} so far (val/ssim: no ground truth needed);
+# checkpoints/last.ckpt: the latest validation, whatever its score (Lightning's save_last only follows best saves).
 model_checkpoint:
   _target_: lightning.pytorch.callbacks.ModelCheckpoint
   dirpath: ${paths.output_dir}/checkpoints
-  filename: "epoch_{epoch:03d}"
+  filename: best
   monitor: ${optimized_metric}
   mode: max
-  save_last: true
-  auto_insert_metric_name: false
+  save_last: false
+  enable_version_counter: false
+latest_checkpoint:
+  _target_: lightning.pytorch.callbacks.ModelCheckpoint
+  dirpath: ${paths.output_dir}/checkpoints
+  filename: last
+  monitor: null
+  save_top_k: 1
+  enable_version_counter: false
 lr_monitor:
   _target_: lightning.pytorch.callbacks.LearningRateMonitor
   logging_interval: step

@@ -1,7 +1,7 @@
 # @package _global_
-# Stage 2 of U-RAFT without downloadable weights: unsupervised fine-tuning (loss=us|cyclic|fa_cyclic) on
-# the real force pairs, from a synthetic-warp pre-trained checkpoint (experiment=uraft_pretrain):
-#   python train.py experiment=uraft_finetune model.net.pretrained=<pretrain run>/checkpoints/last.ckpt
+# Unsupervised fine-tuning (loss=us|cyclic|fa_cyclic) on the force pairs from given weights: a torchvision
+# RAFT state dict (the thesis starts from KITTI) or a usflow checkpoint (e.g. experiment=uraft_pretrain):
+#   python train.py experiment=uraft_finetune model.net.pretrained=<file>
 defaults:
   - uraft_phantom
   - override /loss: us
@@ -9,7 +9,7 @@ defaults:
 task_name: uraft_finetune
 tags: [uraft, finetune]
 model:
-  name: uraft_${loss.kind}_synthinit
+  name: uraft_${loss.kind}_finetuned
   net:
     # a usflow checkpoint of experiment=uraft_pretrain, or a torchvision RAFT state dict
     pretrained: ${usflow.required:'model.net.pretrained=<pretrain run>/checkpoints/last.ckpt'}

@@ -1,8 +1,8 @@
 # @package _global_
-# Stage 1 of U-RAFT without downloadable weights: supervised pre-training on synthetic warps of the
-# train split's frames (no ground truth of the phantom is used). Stage 2 fine-tunes unsupervised:
-#   python train.py experiment=uraft_phantom loss=us model.net.pretrained=<this run>/checkpoints/last.ckpt
-# (make uraft runs both stages and the evaluation; docs/registration.md).
+# Supervised pre-training on synthetic warps of the train split's frames (images only: no ground truth
+# of the phantom is used), a stand-in for the thesis's KITTI weights; fine-tune afterwards with
+#   python train.py experiment=uraft_finetune model.net.pretrained=<this run>/checkpoints/last.ckpt
+# On the phantom it did not transfer within a CPU budget (docs/registration.md).
 defaults:
   - override /data: synthetic_warps
   - override /model: uraft

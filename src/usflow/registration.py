@@ -110,6 +110,23 @@ def _read_checkpoint(path: Path, mtime_ns: int | None) -> dict:
     return ckpt
 
 
+def export_weights(checkpoint: str | Path, out_path: str | Path) -> Path:
+    """Write the network of a training checkpoint alone (no optimiser state): a file
+    :func:`register` and :func:`load_registrar` read like the checkpoint. Refuses to overwrite."""
+    out_path = Path(out_path)
+    if out_path.exists():
+        raise FileExistsError(f"out_path={out_path}: exists; choose a new file name")
+    ckpt = read_checkpoint(checkpoint)
+    slim = {
+        "registrar": ckpt["registrar"],
+        "state_dict": {k: v for k, v in ckpt["state_dict"].items() if k.startswith("net.")},
+        "hyper_parameters": {"name": ckpt.get("hyper_parameters", {}).get("name", out_path.stem)},
+    }
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(slim, out_path)
+    return out_path
+
+
 def load_registrar(checkpoint: str | Path, *, num_iters: int | None = None) -> Registrar:
     """The network of a training checkpoint, rebuilt from what the checkpoint records, in eval mode.
 

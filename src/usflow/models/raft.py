@@ -91,7 +91,12 @@ class RAFTRegistrar(Registrar):
         return [f[..., top : top + h, left : left + w] for f in flows]
 
     def _refine(self, image1: torch.Tensor, image2: torch.Tensor, num_iters: int, flow_init: torch.Tensor | None) -> list[torch.Tensor]:
-        """torchvision RAFT's forward, with coordinates starting at ``coords0 + flow_init / 8``."""
+        """torchvision RAFT's forward, with coordinates starting at ``coords0 + flow_init / 8``.
+
+        The iterations' change of coordinates is upsampled (RAFT's convex upsampling) and added to the
+        full-resolution ``flow_init``: a warm start keeps the detail of the initial flow that the 1/8
+        resolution of the update operator cannot represent (with no update, the output is ``flow_init``).
+        """
         raft = self.raft
         b, _, h, w = image1.shape
         fmap1, fmap2 = torch.chunk(raft.feature_encoder(torch.cat([image1, image2], dim=0)), chunks=2, dim=0)
@@ -101,9 +106,10 @@ class RAFTRegistrar(Registrar):
         hidden_state, context = torch.split(context_out, [hidden_size, context_out.shape[1] - hidden_size], dim=1)
         hidden_state, context = torch.tanh(hidden_state), F.relu(context)
         coords0 = make_coords_grid(b, h // 8, w // 8).to(fmap1.device)
-        coords1 = coords0.clone()
+        coords_start = coords0
         if flow_init is not None:
-            coords1 = coords1 + F.interpolate(flow_init, size=(h // 8, w // 8), mode="bilinear", align_corners=False) / 8.0
+            coords_start = coords0 + F.interpolate(flow_init, size=(h // 8, w // 8), mode="bilinear", align_corners=False) / 8.0
+        coords1 = coords_start.clone()
         flows = []
         for _ in range(num_iters):
             coords1 = coords1.detach()  # as in RAFT: no gradient through the coordinate branch
@@ -111,7 +117,8 @@ class RAFTRegistrar(Registrar):
             hidden_state, delta = raft.update_block(hidden_state, context, corr, coords1 - coords0)
             coords1 = coords1 + delta
             up_mask = None if raft.mask_predictor is None else raft.mask_predictor(hidden_state)
-            flows.append(upsample_flow(flow=coords1 - coords0, up_mask=up_mask))
+            change = upsample_flow(flow=coords1 - coords_start, up_mask=up_mask)
+            flows.append(change if flow_init is None else flow_init + change)
         return flows
 
 
