@@ -21,12 +21,17 @@ def test_odd_sizes_are_padded_and_cropped_back():
     assert len(flows) == 2 and flows[-1].shape == (1, 2, 61, 75) and torch.isfinite(flows[-1]).all()
 
 
-def test_warm_start_from_ground_truth_beats_zero_start():
+def _shifted_pair():
+    """A smooth random 128 px image and its copy shifted by (4, −3) px: ``(reference, deformed, flow)``."""
     torch.manual_seed(0)
     ref = torch.nn.functional.avg_pool2d(torch.rand(1, 1, 128, 128), 5, 1, 2)
     gt = torch.zeros(1, 2, 128, 128)
     gt[:, 0], gt[:, 1] = 4.0, -3.0
-    deformed = warp(ref, gt)
+    return ref, warp(ref, gt), gt
+
+
+def test_warm_start_from_ground_truth_beats_zero_start():
+    ref, deformed, gt = _shifted_pair()
     net = RAFTRegistrar(num_iters=1).eval()  # untrained: one update barely moves the flow
     with torch.no_grad():
         from_zero = net(deformed, ref)
@@ -66,11 +71,7 @@ def test_weights_from_a_usflow_checkpoint(tmp_path):
 
 
 def test_classical_initialiser_starts_from_its_flow():
-    torch.manual_seed(0)
-    ref = torch.nn.functional.avg_pool2d(torch.rand(1, 1, 128, 128), 5, 1, 2)
-    gt = torch.zeros(1, 2, 128, 128)
-    gt[:, 0], gt[:, 1] = 4.0, -3.0
-    deformed = warp(ref, gt)
+    ref, deformed, gt = _shifted_pair()
     err = lambda f: float((f - gt)[..., 16:-16, 16:-16].norm(dim=1).mean())  # noqa: E731
     plain = RAFTRegistrar(num_iters=1).eval()
     refined = RAFTRegistrar(num_iters=1, init_method="dis").eval()
