@@ -152,3 +152,11 @@ def test_pretrain_on_synthetic_warps_then_finetune_from_its_checkpoint(tiny_data
     assert "test/pairs_2N_10N/epe" in metrics and (fine / "results.md").is_file()
     assert "uraft_us_finetuned" in (fine / "results.md").read_text()
     assert load_registrar(fine / "checkpoints" / "last.ckpt").config["num_iters"] == 2
+
+
+@pytest.mark.parametrize("loss", ["us", "cyclic", "fa_cyclic"])
+def test_a_uraft_loss_selects_uraft_unless_a_model_is_given(loss, tmp_path):
+    """`python train.py -m loss=us,cyclic,fa_cyclic` sweeps U-RAFT; an explicit model= still wins."""
+    cfg = _compose("train", [f"loss={loss}"], tmp_path)
+    assert cfg.model.net._target_.endswith("RAFTRegistrar") and cfg.loss.kind == loss
+    assert _compose("train", [f"loss={loss}", "model=dis"], tmp_path).model.net._target_.endswith("DISRegistrar")

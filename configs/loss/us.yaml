@@ -1,6 +1,8 @@
 # @package _global_
 # U-RAFT unsupervised loss "us" (thesis Eq 4.1-4.2); beta weighs 1-MS-SSIM against smoothness,
 # gamma is RAFT's per-iteration decay.
+defaults:
+  - override /model: uraft   # these losses train U-RAFT unless another model is chosen
 loss:
   _target_: usflow.losses.registration.UnsupervisedRegistrationLoss
   kind: us
