@@ -17,7 +17,7 @@ install: $(STAMP)
 
 demo: $(STAMP)
 	$(PY) train.py experiment=demo
-	$(PY) eval.py
+	$(PY) eval.py ckpt_path=weights/uraft_us_dis.pt
 
 test: $(STAMP)
 	$(PY) -m pytest -q
