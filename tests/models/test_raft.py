@@ -48,7 +48,7 @@ def test_bad_inputs_and_weights(tmp_path):
         net(torch.rand(1, 1, 64, 64), torch.rand(1, 1, 64, 64), flow_init=torch.zeros(1, 2, 32, 32))
     with pytest.raises(ValueError, match="variant"):
         RAFTRegistrar(variant="raft_huge")
-    with pytest.raises(FileNotFoundError, match="model.pretrained=.*no such file"):
+    with pytest.raises(FileNotFoundError, match="model.net.pretrained=.*no such file"):
         RAFTRegistrar(pretrained=str(tmp_path / "missing.pth"))
     wrong = tmp_path / "wrong.pth"
     torch.save({"conv.weight": torch.zeros(1)}, wrong)

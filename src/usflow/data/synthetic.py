@@ -5,8 +5,9 @@ KITTI). Those weights cannot be downloaded here, and ultrasound speckle is far f
 usflow offers the same idea on the user's own frames: take any frame (no label, no ground truth),
 draw a random smooth deformation ``u``, and make the pair ``(reference = frame, deformed =
 warp(frame, u))`` whose flow is ``u`` by construction. A network pre-trained on such pairs
-(``experiment=uraft_pretrain``) already knows how to match speckle; the unsupervised U-RAFT losses then
-fine-tune it on the real pairs (``experiment=uraft_phantom model.net.pretrained=CKPT``).
+(``experiment=uraft_pretrain``) is then fine-tuned by the unsupervised U-RAFT losses on the real pairs
+(``experiment=uraft_finetune model.net.pretrained=CKPT``). On the phantom default it learnt the synthetic
+task but did not transfer within a CPU budget (docs/registration.md, "What was tried").
 
 The random deformation (:func:`random_smooth_flow`, displacements in px) is the sum of
 
@@ -18,8 +19,8 @@ The random deformation (:func:`random_smooth_flow`, displacements in px) is the 
   collapsing or re-filling vessel;
 
 all scaled by one factor ``√U(0, 1)`` (large displacements, like the 15–45 px of 10–22 N, are the
-common case; small ones still occur), and halved
-until the field does not fold (Jacobian determinant > 0.2 everywhere).
+common case; small ones still occur), and halved until the field does not fold (Jacobian determinant
+> 0.2 everywhere).
 
 Photometric changes between the two images, because real pairs never match exactly: speckle
 decorrelates as scatterers move relative to the beam (on the phantom, even the true flow leaves a

@@ -128,16 +128,16 @@ CHECKPOINT_PREFIX = "net.raft."  # RAFT's parameters in a usflow training checkp
 def load_raft_weights(raft: torch.nn.Module, path: str | Path, variant: str) -> None:
     """Load RAFT weights from a local file (never a download): a torchvision state dict or a usflow
     training checkpoint of a RAFT registrar (e.g. ``experiment=uraft_pretrain``); clear errors otherwise."""
-    state = load_torch_file(path, argument="model.pretrained", expected=f"a torchvision {variant} state dict or usflow checkpoint")
+    state = load_torch_file(path, argument="model.net.pretrained", expected=f"a torchvision {variant} state dict or usflow checkpoint")
     state = state.get("state_dict", state) if isinstance(state, dict) else state
     if not isinstance(state, dict):
-        raise ValueError(f"model.pretrained={path}: expected a state dict, got {type(state).__name__}")
+        raise ValueError(f"model.net.pretrained={path}: expected a state dict, got {type(state).__name__}")
     if any(k.startswith(CHECKPOINT_PREFIX) for k in state):
         state = {k[len(CHECKPOINT_PREFIX) :]: v for k, v in state.items() if k.startswith(CHECKPOINT_PREFIX)}
     result = raft.load_state_dict(state, strict=False)
     if result.missing_keys or result.unexpected_keys:
         raise ValueError(
-            f"model.pretrained={path}: does not match {variant} "
+            f"model.net.pretrained={path}: does not match {variant} "
             f"({len(result.missing_keys)} missing, {len(result.unexpected_keys)} unexpected keys, "
             f"e.g. {(result.missing_keys or result.unexpected_keys)[0]!r})"
         )
