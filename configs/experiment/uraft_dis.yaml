@@ -13,4 +13,5 @@ model:
   net:
     init_method: dis
 loss:
+  beta: 0.5         # chosen on the validation split among 0.85 (the thesis's), 0.7, 0.5 (docs/registration.md)
   blur_sigmas: []   # DIS already captures the large displacements; full-resolution similarity only
