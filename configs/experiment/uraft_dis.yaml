@@ -2,7 +2,7 @@
 # U-RAFT refining DIS: RAFT starts from OpenCV DIS's flow and learns, unsupervised (loss=us|cyclic|fa_cyclic),
 # a full-resolution correction of it (src/usflow/models/raft.py, init_method), fine-tuned from a trained
 # U-RAFT (from scratch it did not beat DIS in 1200 steps; docs/registration.md). `make uraft` runs both stages:
-#   python train.py experiment=uraft_dis model.net.pretrained=<uraft_phantom run>/checkpoints/last.ckpt
+#   python train.py experiment=uraft_dis model.net.pretrained=<uraft_phantom run>/checkpoints/best.ckpt
 defaults:
   - uraft_finetune
   - _self_

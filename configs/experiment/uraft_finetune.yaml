@@ -12,7 +12,7 @@ model:
   name: uraft_${loss.kind}_finetuned
   net:
     # a usflow checkpoint of experiment=uraft_pretrain, or a torchvision RAFT state dict
-    pretrained: ${usflow.required:'model.net.pretrained=<pretrain run>/checkpoints/last.ckpt'}
+    pretrained: ${usflow.required:'model.net.pretrained=<run>/checkpoints/best.ckpt'}
   optimizer:
     lr: 1.0e-4
   scheduler:

@@ -1,7 +1,7 @@
 # @package _global_
 # Supervised pre-training on synthetic warps of the train split's frames (images only: no ground truth
 # of the phantom is used), a stand-in for the thesis's KITTI weights; fine-tune afterwards with
-#   python train.py experiment=uraft_finetune model.net.pretrained=<this run>/checkpoints/last.ckpt
+#   python train.py experiment=uraft_finetune model.net.pretrained=<this run>/checkpoints/last.ckpt   (or best.ckpt)
 # On the phantom it did not transfer within a CPU budget (docs/registration.md).
 defaults:
   - override /data: synthetic_warps
