@@ -67,6 +67,19 @@ def ground_truth_between(sequence: SequenceInfo, r: int, d: int) -> np.ndarray:
     return flow_d if not flow_r.any() else relative_flow(flow_r, flow_d)
 
 
+def check_crop_size(crop_size: int, image_shape: tuple[int, int]) -> None:
+    """A square training crop must fit the ``(H, W)`` images."""
+    h, w = image_shape
+    if not 0 < crop_size <= min(h, w):
+        raise ValueError(f"crop_size: expected 1..{min(h, w)} px for {h}x{w} images, got {crop_size}")
+
+
+def crop_item(item: dict, top: int, left: int, size: int) -> dict:
+    """The same ``size``² window of every image-like tensor of a dataset item (last two axes); the rest as is."""
+    window = (slice(top, top + size), slice(left, left + size))
+    return {k: v[(..., *window)] if torch.is_tensor(v) and v.ndim >= 2 else v for k, v in item.items()}
+
+
 class ForcePairDataset(Dataset):
     """Registration pairs across sequences.
 
@@ -91,9 +104,7 @@ class ForcePairDataset(Dataset):
         self.feature_radius = feature_radius
         self.crop_size = crop_size
         if crop_size is not None:
-            h, w = sequences[0].load_image(0).shape
-            if not 0 < crop_size <= min(h, w):
-                raise ValueError(f"crop_size: expected 1..{min(h, w)} px for {h}x{w} images, got {crop_size}")
+            check_crop_size(crop_size, sequences[0].load_image(0).shape)
         self.pairs = [(s, r, d) for s, seq in enumerate(sequences) for r, d in select_pairs(seq, spec)]
         if not self.pairs:
             forces = sorted({round(float(f), 1) for seq in sequences for f in seq.force_n})
@@ -138,8 +149,7 @@ class ForcePairDataset(Dataset):
         h, w = item["reference"].shape[-2:]
         top = int(torch.randint(0, h - self.crop_size + 1, ()))
         left = int(torch.randint(0, w - self.crop_size + 1, ()))
-        window = (slice(top, top + self.crop_size), slice(left, left + self.crop_size))
-        return {k: v[(..., *window)] if torch.is_tensor(v) and v.ndim >= 2 else v for k, v in item.items()}
+        return crop_item(item, top, left, self.crop_size)
 
 
 class ForceSequenceDataset(Dataset):

@@ -40,6 +40,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from usflow.data.datasets import check_crop_size, crop_item
 from usflow.data.format import SequenceInfo
 from usflow.flow import flow_to_torch, jacobian_determinant, source_inside, warp
 
@@ -115,9 +116,8 @@ class SyntheticWarpDataset(Dataset):
             raise ValueError("synthetic warps need at least one frame (the split is empty)")
         if length < 1:
             raise ValueError(f"length: expected >= 1 pairs per epoch, got {length}")
-        h, w = sequences[0].load_image(0).shape
-        if crop_size is not None and not 0 < crop_size <= min(h, w):
-            raise ValueError(f"crop_size: expected 1..{min(h, w)} px for {h}x{w} images, got {crop_size}")
+        if crop_size is not None:
+            check_crop_size(crop_size, sequences[0].load_image(0).shape)
         self.sequences = sequences
         self.length = length
         self.crop_size = crop_size
@@ -144,7 +144,7 @@ class SyntheticWarpDataset(Dataset):
         }
         if self.crop_size:
             top, left = (int(rng.integers(0, n - self.crop_size + 1)) for n in (h, w))
-            item = {k: v[..., top : top + self.crop_size, left : left + self.crop_size] for k, v in item.items()}
+            item = crop_item(item, top, left, self.crop_size)
         return item
 
 

@@ -43,8 +43,7 @@ class UnsupervisedRegistrationLoss(nn.Module):
             raise ValueError(f"kind: expected one of {', '.join(KINDS)}, got {kind!r}")
         if not 0.0 <= beta <= 1.0:
             raise ValueError(f"beta: expected a weight in [0, 1], got {beta}")
-        if not 0.0 < gamma <= 1.0:
-            raise ValueError(f"gamma: expected a decay in (0, 1], got {gamma}")
+        check_decay(gamma)
         if any(s <= 0 for s in blur_sigmas):
             raise ValueError(f"blur_sigmas: expected positive widths in px, got {blur_sigmas}")
         self.kind, self.beta, self.gamma = kind, beta, gamma
@@ -91,6 +90,12 @@ def _blur(images: torch.Tensor, sigma: float) -> torch.Tensor:
     """Gaussian blur of ``(B, 1, H, W)`` images, kernel ±3σ."""
     size = 2 * round(3 * sigma) + 1
     return gaussian_blur(images, [size, size], [sigma, sigma])
+
+
+def check_decay(gamma: float) -> None:
+    """RAFT's per-iteration decay must lie in (0, 1]."""
+    if not 0.0 < gamma <= 1.0:
+        raise ValueError(f"gamma: expected a decay in (0, 1], got {gamma}")
 
 
 def sequence_weights(n: int, gamma: float) -> torch.Tensor:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from usflow.losses.registration import iteration_flows, sequence_weights
+from usflow.losses.registration import check_decay, iteration_flows, sequence_weights
 
 
 class SupervisedFlowLoss(nn.Module):
@@ -21,8 +21,7 @@ class SupervisedFlowLoss(nn.Module):
 
     def __init__(self, *, gamma: float = 0.8):
         super().__init__()
-        if not 0.0 < gamma <= 1.0:
-            raise ValueError(f"gamma: expected a decay in (0, 1], got {gamma}")
+        check_decay(gamma)
         self.gamma = gamma
 
     def forward(self, *, net, batch: dict) -> dict[str, torch.Tensor]:
