@@ -17,7 +17,7 @@ install: $(STAMP)
 
 demo: $(STAMP)
 	$(PY) train.py experiment=demo
-	$(PY) eval.py ckpt_path=weights/uraft_us_dis.pt
+	$(PY) eval.py ckpt_path=weights/uraft_us_guided.pt
 
 test: $(STAMP)
 	$(PY) -m pytest -q
@@ -25,20 +25,23 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) bench/bench_sim.py
 
-# U-RAFT from nothing (docs/registration.md): U-RAFT `us` from scratch, then fine-tuned as a refinement
-# of DIS; the registration table with both; the final network exported alone. ~25 min on 2 CPU cores.
-# Never writes into an existing URAFT_DIR.
+# U-RAFT from nothing (docs/registration.md): U-RAFT `us` from scratch (us); a copy of it fine-tuned to
+# correct DIS started from its smoothed flow (guided); the same once more, guided by that (guided2); the
+# registration table; the final network exported alone. ~35 min on 2 CPU cores. Never writes into an
+# existing URAFT_DIR.
 URAFT_DIR ?= outputs/uraft
 uraft: $(STAMP)
 	@test ! -e $(URAFT_DIR) || { echo "$(URAFT_DIR) exists: move it away or set URAFT_DIR=<new folder>"; exit 1; }
 	$(PY) train.py experiment=uraft_phantom loss=us trainer.max_steps=1200 trainer.val_check_interval=300 \
 		test=false paths.output_dir=$(URAFT_DIR)/us
-	$(PY) train.py experiment=uraft_dis model.net.pretrained=$(URAFT_DIR)/us/checkpoints/best.ckpt \
-		test=false paths.output_dir=$(URAFT_DIR)/us_dis
-	$(PY) eval.py paths.output_dir=$(URAFT_DIR)/eval \
-		"ckpt_path=[$(URAFT_DIR)/us/checkpoints/best.ckpt,$(URAFT_DIR)/us_dis/checkpoints/best.ckpt]"
+	$(PY) train.py experiment=uraft_guided model.net.guide=$(URAFT_DIR)/us/checkpoints/best.ckpt \
+		test=false paths.output_dir=$(URAFT_DIR)/guided
+	$(PY) train.py experiment=uraft_guided model.net.guide=$(URAFT_DIR)/guided/checkpoints/best.ckpt \
+		model.net.guide_sigma=8 test=false paths.output_dir=$(URAFT_DIR)/guided2
+	$(PY) eval.py paths.output_dir=$(URAFT_DIR)/eval "ckpt_path=[$(URAFT_DIR)/us/checkpoints/best.ckpt,\
+		$(URAFT_DIR)/guided/checkpoints/best.ckpt,$(URAFT_DIR)/guided2/checkpoints/best.ckpt]"
 	$(PY) -c "from usflow.registration import export_weights as e; \
-		print('weights:', e('$(URAFT_DIR)/us_dis/checkpoints/best.ckpt', '$(URAFT_DIR)/uraft_us_dis.pt'))"
+		print('weights:', e('$(URAFT_DIR)/guided2/checkpoints/best.ckpt', '$(URAFT_DIR)/uraft_us_guided.pt'))"
 
 clean-venv:
 	rm -rf $(VENV)

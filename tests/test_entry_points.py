@@ -3,6 +3,7 @@
 from pathlib import Path
 
 import pytest
+import torch
 from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import open_dict
@@ -155,6 +156,38 @@ def test_pretrain_on_synthetic_warps_then_finetune_from_its_checkpoint(tiny_data
     assert "test/pairs_2N_10N/epe" in metrics and (fine / "results.md").is_file()
     assert "uraft_us_finetuned" in (fine / "results.md").read_text()
     assert load_registrar(fine / "checkpoints" / "last.ckpt").config["num_iters"] == 2
+
+
+def test_guided_stages_of_make_uraft(tiny_dataset, tmp_path):
+    """`make uraft`'s chain: U-RAFT from scratch, then experiment=uraft_guided from it, then guided by that."""
+    import numpy as np
+
+    from usflow import register
+    from usflow.data.format import read_dataset
+    from usflow.registration import load_registrar
+
+    tiny = [
+        f"data.root={tiny_dataset}", TINY_PAIRS, "logger=csv", "data.batch_size=2", "data.train_crop=48",
+        "model.net.num_iters=2", "trainer.max_steps=2", "trainer.val_check_interval=2", "test=false",
+    ]
+    train(_compose("train", ["experiment=uraft_phantom", *tiny], tmp_path / "us"))
+    with pytest.raises(Exception, match="needs model.net.guide="):
+        train(_compose("train", ["experiment=uraft_guided", *tiny], tmp_path / "guided"))
+    guide = tmp_path / "us" / "checkpoints" / "best.ckpt"
+    train(_compose("train", ["experiment=uraft_guided", f"model.net.guide={guide}", *tiny], tmp_path / "guided"))
+    guide2 = tmp_path / "guided" / "checkpoints" / "best.ckpt"
+    overrides = [f"model.net.guide={guide2}", "model.net.guide_sigma=4", "model.name=uraft_us_guided2"]
+    metrics = train(_compose("train", ["experiment=uraft_guided", *overrides, *tiny], tmp_path / "guided2"))
+    assert np.isfinite(metrics["val/epe"])
+    net = load_registrar(tmp_path / "guided2" / "checkpoints" / "best.ckpt")
+    assert net.config["init_method"] == "dis" and net.config["guide_sigma"] == 4
+    assert net.config["guide"]["guide"]["guide"] is None  # guided by a guided network, itself guided by stage 1
+    first = load_registrar(guide)
+    for a, b in zip(first.state_dict().values(), net.guide.guide.state_dict().values()):
+        assert torch.equal(a, b)  # the stage-1 weights travel, frozen, inside the final checkpoint
+    seq = read_dataset(tiny_dataset).split("test")[0]
+    flow = register(seq.load_image(0), seq.load_image(3), method="uraft", checkpoint=str(tmp_path / "guided2" / "checkpoints" / "best.ckpt"))
+    assert flow.shape == (64, 64, 2) and np.isfinite(flow).all()
 
 
 @pytest.mark.parametrize("loss", ["us", "cyclic", "fa_cyclic"])

@@ -61,8 +61,24 @@ def test_bad_inputs(pair):
         register(ref, deformed, method="uraft")
     with pytest.raises(FileNotFoundError, match="checkpoint=.*no such file"):
         register(ref, deformed, method="uraft", checkpoint="/nonexistent.ckpt")
-    with pytest.raises(ValueError, match="only method='uraft' takes a warm start"):
-        register(ref, deformed, method="dis", flow_init=np.zeros((96, 96, 2), np.float32))
+    with pytest.raises(ValueError, match="method='identity' takes no warm start"):
+        register(ref, deformed, method="identity", flow_init=np.zeros((96, 96, 2), np.float32))
+    with pytest.raises(ValueError, match=r"flow_init: expected shape \(1, 96, 96, 2\)"):
+        register(ref, deformed, method="dis", flow_init=np.zeros((96, 94, 2), np.float32))
+
+
+@pytest.mark.parametrize("method", ["farneback", "dis", "demons"])
+def test_classical_warm_start_is_refined(pair, method):
+    """A warm start near the truth beats none on a large displacement, and the method still refines it."""
+    ref, _, gt = pair
+    big = gt + np.array([9.0, -7.0], np.float32)  # a shift beyond a coarse-to-fine method's easy reach
+    deformed = warp(ref, big)
+    inner = (slice(20, -20), slice(20, -20))
+    err = lambda f: np.linalg.norm(f - big, axis=-1)[inner].mean()  # noqa: E731
+    start = gaussian_filter(big, (6, 6, 0)) + 0.7  # smooth and off by 1 px: something left to refine
+    warm = register(ref, deformed, method=method, flow_init=start)
+    assert err(warm) < err(register(ref, deformed, method=method))
+    assert err(warm) < 0.8 * err(start)
 
 
 SHIPPED_WEIGHTS = Path(__file__).resolve().parents[1] / "weights" / "uraft_us_dis.pt"

@@ -34,7 +34,8 @@ def register(
 
     ``reference``, ``deformed``: 2-D grayscale arrays of one shape, uint8 (0–255) or float in [0, 1].
     ``method``: "uraft" (needs ``checkpoint``, a training checkpoint), "farneback", "dis", "demons",
-    "identity". ``num_iters`` and ``flow_init`` (a warm start, ``(H, W, 2)``) apply to "uraft".
+    "identity". ``num_iters`` applies to "uraft"; ``flow_init`` (a warm start, ``(H, W, 2)``, e.g. the previous
+    frame's flow) to every method but "identity".
     """
     return register_batch(
         reference[None] if isinstance(reference, np.ndarray) else reference,
@@ -67,8 +68,8 @@ def register_batch(
         init = np.asarray(flow_init, np.float32)
         if init.shape != (*ref.shape, 2):
             raise ValueError(f"flow_init: expected shape {(*ref.shape, 2)}, got {init.shape}")
-        if method != "uraft":
-            raise ValueError(f"flow_init: only method='uraft' takes a warm start, not {method!r}")
+        if method == "identity":
+            raise ValueError("flow_init: method='identity' takes no warm start")
     net = _registrar(method, checkpoint, num_iters)
     out = []
     with torch.no_grad():

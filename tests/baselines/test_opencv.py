@@ -31,3 +31,20 @@ def test_identity_is_zero_and_bad_presets_fail():
         DISRegistrar(preset="slowest")
     with pytest.raises(ValueError, match="poly_n"):
         FarnebackRegistrar(poly_n=9)
+
+
+def test_dis_variational_smoothness_weight():
+    """A larger variational weight gives a smoother DIS flow on a noisy pair; bad values fail clearly."""
+    rng = np.random.default_rng(5)
+    ref = gaussian_filter(rng.random((96, 96)), 1.0)
+    ref = ((ref - ref.min()) / np.ptp(ref)).astype(np.float32)
+    gt = smooth_field(96, rng, amplitude=3.0)
+    deformed = np.clip(warp(ref, gt) + rng.normal(0, 0.02, ref.shape), 0, 1).astype(np.float32)
+    pair = torch.from_numpy(deformed)[None, None], torch.from_numpy(ref)[None, None]
+    roughness = lambda f: float((f[..., 2:] - 2 * f[..., 1:-1] + f[..., :-2]).abs().mean())  # noqa: E731
+    default, smooth = DISRegistrar()(*pair), DISRegistrar(variational_alpha=200.0, variational_iterations=10)(*pair)
+    assert roughness(smooth) < 0.8 * roughness(default)
+    with pytest.raises(ValueError, match="variational_alpha"):
+        DISRegistrar(variational_alpha=0)
+    with pytest.raises(ValueError, match="variational_iterations"):
+        DISRegistrar(variational_iterations=-1)

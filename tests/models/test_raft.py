@@ -81,3 +81,63 @@ def test_classical_initialiser_starts_from_its_flow():
     assert refined.config["init_method"] == "dis"
     with pytest.raises(ValueError, match="init_method"):
         RAFTRegistrar(init_method="lucas_kanade")
+    with pytest.raises(ValueError, match="init_options: .* without an init_method"):
+        RAFTRegistrar(init_options={"variational_alpha": 40.0})
+    tuned = RAFTRegistrar(num_iters=1, init_method="dis", init_options={"variational_alpha": 40.0})
+    assert tuned.initialiser._dis.getVariationalRefinementAlpha() == 40.0
+    assert tuned.config["init_options"] == {"variational_alpha": 40.0}
+
+
+def _save_registrar(net: RAFTRegistrar, path) -> str:
+    """``net`` as a usflow weights file (what ``export_weights`` writes)."""
+    cls = type(net)
+    torch.save(
+        {
+            "registrar": {"target": f"{cls.__module__}.{cls.__qualname__}", "kwargs": net.config},
+            "state_dict": {f"net.{k}": v for k, v in net.state_dict().items()},
+        },
+        path,
+    )
+    return str(path)
+
+
+def test_guide_seeds_the_classical_method_and_stays_frozen(tmp_path):
+    from usflow.baselines.opencv import DISRegistrar
+    from usflow.filters import gaussian_smooth
+    from usflow.registration import load_registrar
+
+    ref, deformed, _ = _shifted_pair()
+    torch.manual_seed(2)
+    guide_file = _save_registrar(RAFTRegistrar(num_iters=2), tmp_path / "guide.pt")
+    guided = RAFTRegistrar(num_iters=1, init_method="dis", guide=guide_file, guide_sigma=4.0).train()
+    assert not guided.guide.training and not any(p.requires_grad for p in guided.guide.parameters())
+    assert guided.trainable and guided.config["guide"] == guided.guide.config
+    with torch.no_grad():
+        seed = gaussian_smooth(guided.guide(deformed, ref), 4.0)
+        expected = DISRegistrar()(deformed, ref, flow_init=seed)
+        torch.testing.assert_close(guided._initial_flow(deformed, ref), expected)
+    # a checkpoint of the guided network rebuilds it, guide weights included
+    rebuilt = load_registrar(_save_registrar(guided, tmp_path / "guided.pt"))
+    guided.eval()
+    with torch.no_grad():
+        torch.testing.assert_close(rebuilt(deformed, ref), guided(deformed, ref))
+    with pytest.raises(ValueError, match="guide_sigma, output_sigma"):
+        RAFTRegistrar(output_sigma=-1.0)
+    classical = tmp_path / "dis.pt"
+    torch.save({"registrar": {"target": "usflow.baselines.opencv.DISRegistrar", "kwargs": {}}, "state_dict": {}}, classical)
+    with pytest.raises(ValueError, match="model.net.guide=.*expected a U-RAFT checkpoint"):
+        RAFTRegistrar(guide=str(classical))
+
+
+def test_output_smoothing_is_applied_to_every_iteration():
+    from usflow.filters import gaussian_smooth
+
+    ref, deformed, _ = _shifted_pair()
+    torch.manual_seed(3)
+    plain = RAFTRegistrar(num_iters=2).eval()
+    smooth = RAFTRegistrar(num_iters=2, output_sigma=3.0).eval()
+    smooth.load_state_dict(plain.state_dict())
+    with torch.no_grad():
+        for a, b in zip(plain.iterations(deformed, ref), smooth.iterations(deformed, ref)):
+            torch.testing.assert_close(b, gaussian_smooth(a, 3.0))
+            assert (b[..., 1:] - b[..., :-1]).abs().mean() < (a[..., 1:] - a[..., :-1]).abs().mean()

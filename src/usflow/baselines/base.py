@@ -8,7 +8,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from usflow.flow import flow_to_torch
+from usflow.flow import flow_to_numpy, flow_to_torch
 
 
 class Registrar(nn.Module, ABC):
@@ -28,18 +28,23 @@ class Registrar(nn.Module, ABC):
 
 
 class PairwiseRegistrar(Registrar):
-    """A registrar defined on one numpy pair at a time (classical methods); batches are looped."""
+    """A registrar defined on one numpy pair at a time (classical methods); batches are looped.
+    ``flow_init`` ``(B, 2, H, W)``: a warm start each method refines (e.g. a network's flow)."""
 
     @abstractmethod
-    def register_pair(self, deformed: np.ndarray, reference: np.ndarray) -> np.ndarray:
-        """``(H, W)`` uint8 images → ``(H, W, 2)`` float32 flow, ``deformed(x) ≈ reference(x + flow(x))``."""
+    def register_pair(self, deformed: np.ndarray, reference: np.ndarray, flow_init: np.ndarray | None = None) -> np.ndarray:
+        """``(H, W)`` uint8 images (and an optional ``(H, W, 2)`` warm start) → ``(H, W, 2)`` float32 flow,
+        ``deformed(x) ≈ reference(x + flow(x))``."""
 
     @torch.no_grad()
-    def forward(self, deformed: torch.Tensor, reference: torch.Tensor) -> torch.Tensor:
+    def forward(self, deformed: torch.Tensor, reference: torch.Tensor, flow_init: torch.Tensor | None = None) -> torch.Tensor:
         check_pair_batch(deformed, reference)
+        if flow_init is not None and flow_init.shape != (deformed.shape[0], 2, *deformed.shape[-2:]):
+            raise ValueError(f"flow_init: expected {(deformed.shape[0], 2, *deformed.shape[-2:])}, got {tuple(flow_init.shape)}")
         to_u8 = lambda t: (t.detach().clamp(0, 1) * 255).round().to(torch.uint8).cpu().numpy()  # noqa: E731
         d, r = to_u8(deformed[:, 0]), to_u8(reference[:, 0])
-        flows = [flow_to_torch(self.register_pair(d[i], r[i])) for i in range(d.shape[0])]
+        inits = [None] * d.shape[0] if flow_init is None else [flow_to_numpy(f) for f in flow_init.detach().cpu()]
+        flows = [flow_to_torch(self.register_pair(d[i], r[i], inits[i])) for i in range(d.shape[0])]
         return torch.stack(flows).to(deformed.device)
 
 

@@ -29,10 +29,10 @@ class DemonsRegistrar(PairwiseRegistrar):
             raise ValueError(f"iterations and levels: expected >= 1, got {iterations} and {levels}")
         self.variant, self.iterations, self.smoothing_sigma, self.levels = variant, iterations, smoothing_sigma, levels
 
-    def register_pair(self, deformed: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    def register_pair(self, deformed: np.ndarray, reference: np.ndarray, flow_init: np.ndarray | None = None) -> np.ndarray:
         fixed = sitk.GetImageFromArray(deformed.astype(np.float32) / 255.0)
         moving = sitk.GetImageFromArray(reference.astype(np.float32) / 255.0)
-        field = None
+        field = None if flow_init is None else sitk.GetImageFromArray(flow_init.astype(np.float64), isVector=True)
         for level in reversed(range(self.levels)):
             factor = 2**level
             f, m = (sitk.Shrink(img, [factor, factor]) if factor > 1 else img for img in (fixed, moving))

@@ -41,19 +41,41 @@ class FarnebackRegistrar(PairwiseRegistrar):
             poly_sigma=poly_sigma, flags=0,
         )
 
-    def register_pair(self, deformed: np.ndarray, reference: np.ndarray) -> np.ndarray:
-        return cv2.calcOpticalFlowFarneback(deformed, reference, None, **self.params).astype(np.float32)
+    def register_pair(self, deformed: np.ndarray, reference: np.ndarray, flow_init: np.ndarray | None = None) -> np.ndarray:
+        if flow_init is None:
+            return cv2.calcOpticalFlowFarneback(deformed, reference, None, **self.params).astype(np.float32)
+        params = {**self.params, "flags": cv2.OPTFLOW_USE_INITIAL_FLOW}
+        return cv2.calcOpticalFlowFarneback(deformed, reference, _writable(flow_init), **params).astype(np.float32)
 
 
 class DISRegistrar(PairwiseRegistrar):
-    """Dense Inverse Search flow (``cv2.DISOpticalFlow``), a fast coarse-to-fine patch method."""
+    """Dense Inverse Search flow (``cv2.DISOpticalFlow``), a fast coarse-to-fine patch method.
 
-    def __init__(self, *, preset: str = "medium"):
+    ``variational_alpha`` / ``variational_iterations``: the smoothness weight and iterations of DIS's
+    variational refinement (``None``: the preset's, 20 and 5 for "medium"). A larger weight trades
+    speckle-scale detail for smoothness; started from a good flow it lowers the error (docs/registration.md).
+    """
+
+    def __init__(self, *, preset: str = "medium", variational_alpha: float | None = None, variational_iterations: int | None = None):
         super().__init__()
         if preset not in _DIS_PRESETS:
             raise ValueError(f"preset: expected one of {', '.join(_DIS_PRESETS)}, got {preset!r}")
+        if variational_alpha is not None and variational_alpha <= 0:
+            raise ValueError(f"variational_alpha: expected a weight > 0, got {variational_alpha}")
+        if variational_iterations is not None and variational_iterations < 0:
+            raise ValueError(f"variational_iterations: expected >= 0, got {variational_iterations}")
         self.preset = preset
         self._dis = cv2.DISOpticalFlow_create(_DIS_PRESETS[preset])
+        if variational_alpha is not None:
+            self._dis.setVariationalRefinementAlpha(float(variational_alpha))
+        if variational_iterations is not None:
+            self._dis.setVariationalRefinementIterations(int(variational_iterations))
 
-    def register_pair(self, deformed: np.ndarray, reference: np.ndarray) -> np.ndarray:
-        return self._dis.calc(deformed, reference, None).astype(np.float32)
+    def register_pair(self, deformed: np.ndarray, reference: np.ndarray, flow_init: np.ndarray | None = None) -> np.ndarray:
+        initial = None if flow_init is None else _writable(flow_init)  # DIS starts its coarsest scale from it
+        return self._dis.calc(deformed, reference, initial).astype(np.float32)
+
+
+def _writable(flow: np.ndarray) -> np.ndarray:
+    """A contiguous float32 copy of an ``(H, W, 2)`` flow: OpenCV refines a given flow in place."""
+    return np.array(flow, dtype=np.float32, order="C", copy=True)

@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import torch
 from torch import nn
-from torchvision.transforms.functional import gaussian_blur
 
+from usflow.filters import gaussian_smooth
 from usflow.flow import warp
 from usflow.losses.similarity import ms_ssim_loss
 from usflow.losses.smoothness import second_order_smoothness
@@ -68,7 +68,7 @@ class UnsupervisedRegistrationLoss(nn.Module):
         """Weighted over iterations: (1 − MS-SSIM(target·M, warp(source, u)·M), L_smooth(u))."""
         weights = sequence_weights(len(flows), self.gamma)
         similarity = smoothness = 0.0
-        scales = [(target, source)] + [(_blur(target, s), _blur(source, s)) for s in self.blur_sigmas]
+        scales = [(target, source)] + [(gaussian_smooth(target, s), gaussian_smooth(source, s)) for s in self.blur_sigmas]
         for w, flow in zip(weights, flows):
             for scale_target, scale_source in scales:
                 reconstructed = warp(scale_source, flow)
@@ -84,12 +84,6 @@ class UnsupervisedRegistrationLoss(nn.Module):
         if "features_deformed" not in batch or "features_reference" not in batch:
             raise KeyError("fa_cyclic loss needs SIFT feature maps in the batch: set data.feature_radius (e.g. 8)")
         return batch["features_deformed"], batch["features_reference"]
-
-
-def _blur(images: torch.Tensor, sigma: float) -> torch.Tensor:
-    """Gaussian blur of ``(B, 1, H, W)`` images, kernel ±3σ."""
-    size = 2 * round(3 * sigma) + 1
-    return gaussian_blur(images, [size, size], [sigma, sigma])
 
 
 def check_decay(gamma: float) -> None:

@@ -8,9 +8,21 @@ which torchvision's own ``forward`` cannot. Inside the wrapper, grayscale ``[0, 
 
 RAFT's ``flow(image1=I_d, image2=I_r)`` satisfies ``I_d(x) ≈ I_r(x + u(x))``: the project convention.
 
-``init_method`` ("dis" or "farneback"): when no ``flow_init`` is given, RAFT starts from that classical
-method's flow instead of zero (computed without gradient), so the network learns — and at test
-applies — a refinement of it. Part of the network's recorded configuration, so checkpoints rebuild it.
+``init_method`` ("dis" or "farneback", with ``init_options`` for its constructor): when no ``flow_init`` is
+given, RAFT starts from that classical method's flow instead of zero (computed without gradient), so the
+network learns — and at test applies — a refinement of it.
+
+``guide`` (a trained U-RAFT, frozen): its flow, Gaussian-smoothed by ``guide_sigma`` px, is the warm start
+of the classical method (or, without ``init_method``, the initial flow itself). A network trained from
+zero finds the large-scale shape of a compression (where tissue under a collapsing vessel went) but is
+noisy at the speckle scale; a classical method started there is speckle-precise within that basin;
+the refinement corrects what is left (docs/registration.md).
+
+``output_sigma``: every iteration's flow is Gaussian-smoothed by that much before it is returned (and
+scored by the loss): tissue deformation is smooth at the speckle scale, the photometric evidence is not.
+
+All of this is part of the network's recorded configuration, so checkpoints rebuild it (the guide's
+weights travel in the state dict).
 """
 
 from __future__ import annotations
@@ -24,6 +36,8 @@ from torchvision.models.optical_flow._utils import make_coords_grid, upsample_fl
 
 from usflow.baselines.base import Registrar, check_pair_batch
 from usflow.baselines.opencv import DISRegistrar, FarnebackRegistrar
+from usflow.filters import gaussian_smooth
+from usflow.registration import load_registrar
 from usflow.torch_files import load_torch_file
 
 VARIANTS = {"raft_small": raft_small, "raft_large": raft_large}
@@ -42,6 +56,10 @@ class RAFTRegistrar(Registrar):
         num_iters: int = 12,
         min_size: int = 128,
         init_method: str | None = None,
+        init_options: dict | None = None,
+        guide: str | Path | dict | None = None,
+        guide_sigma: float = 8.0,
+        output_sigma: float = 0.0,
     ):
         super().__init__()
         if variant not in VARIANTS:
@@ -53,9 +71,20 @@ class RAFTRegistrar(Registrar):
         self.variant = variant
         self.num_iters = num_iters
         self.min_size = min_size
-        self.initialiser = INITIALISERS[init_method]() if init_method else None
-        # rebuilds it (no weights path)
-        self.config = {"variant": variant, "num_iters": num_iters, "min_size": min_size, "init_method": init_method}
+        if guide_sigma < 0 or output_sigma < 0:
+            raise ValueError(f"guide_sigma, output_sigma: expected widths >= 0 px, got {guide_sigma} and {output_sigma}")
+        init_options = dict(init_options or {})
+        if init_options and not init_method:
+            raise ValueError(f"init_options: {init_options} given without an init_method")
+        self.initialiser = INITIALISERS[init_method](**init_options) if init_method else None
+        self.guide = _frozen_guide(guide)
+        self.guide_sigma, self.output_sigma = guide_sigma, output_sigma
+        # rebuilds it (no weights path; a guide's weights are in the state dict)
+        self.config = {
+            "variant": variant, "num_iters": num_iters, "min_size": min_size, "init_method": init_method,
+            "init_options": init_options, "guide": None if self.guide is None else self.guide.config, "guide_sigma": guide_sigma,
+            "output_sigma": output_sigma,
+        }
         self.raft = VARIANTS[variant](weights=None, progress=False)
         # Near-black ultrasound regions (lumens, shadows, masked images) drive activations subnormal,
         # which makes RAFT ~50x slower on CPUs; flushing them to zero changes no result that matters.
@@ -66,6 +95,12 @@ class RAFTRegistrar(Registrar):
     def forward(self, deformed: torch.Tensor, reference: torch.Tensor, flow_init: torch.Tensor | None = None) -> torch.Tensor:
         return self.iterations(deformed, reference, flow_init=flow_init)[-1]
 
+    def train(self, mode: bool = True) -> "RAFTRegistrar":
+        super().train(mode)
+        if self.guide is not None:
+            self.guide.eval()  # frozen, normalisation statistics included
+        return self
+
     def iterations(
         self,
         deformed: torch.Tensor,
@@ -75,12 +110,12 @@ class RAFTRegistrar(Registrar):
         flow_init: torch.Tensor | None = None,
     ) -> list[torch.Tensor]:
         """Flows ``(B, 2, H, W)`` after each of ``num_iters`` updates, from ``flow_init`` ``(B, 2, H, W)`` if
-        given, else from the ``init_method`` flow, else from zero."""
+        given, else from the guide's and/or ``init_method``'s flow, else from zero."""
         check_pair_batch(deformed, reference)
         if flow_init is not None and flow_init.shape != (deformed.shape[0], 2, *deformed.shape[-2:]):
             raise ValueError(f"flow_init: expected {(deformed.shape[0], 2, *deformed.shape[-2:])}, got {tuple(flow_init.shape)}")
-        if flow_init is None and self.initialiser is not None:
-            flow_init = self.initialiser(deformed, reference)  # no gradient (a classical method)
+        if flow_init is None:
+            flow_init = self._initial_flow(deformed, reference)
         h, w = deformed.shape[-2:]
         pad = _padding(h, w, self.min_size)
         image1 = _to_raft_input(deformed, pad)
@@ -88,7 +123,18 @@ class RAFTRegistrar(Registrar):
         init = F.pad(flow_init, pad, mode="replicate") if flow_init is not None else None
         flows = self._refine(image1, image2, num_iters or self.num_iters, init)
         left, _, top, _ = pad
-        return [f[..., top : top + h, left : left + w] for f in flows]
+        return [gaussian_smooth(f[..., top : top + h, left : left + w], self.output_sigma) for f in flows]
+
+    @torch.no_grad()
+    def _initial_flow(self, deformed: torch.Tensor, reference: torch.Tensor) -> torch.Tensor | None:
+        """The warm start when none is given ``(B, 2, H, W)``: the guide's smoothed flow, refined by the
+        classical ``init_method`` when there is one; ``None`` (start from zero) without either."""
+        seed = None
+        if self.guide is not None:
+            seed = gaussian_smooth(self.guide(deformed, reference), self.guide_sigma)
+        if self.initialiser is not None:
+            return self.initialiser(deformed, reference, flow_init=seed)
+        return seed
 
     def _refine(self, image1: torch.Tensor, image2: torch.Tensor, num_iters: int, flow_init: torch.Tensor | None) -> list[torch.Tensor]:
         """torchvision RAFT's forward, with coordinates starting at ``coords0 + flow_init / 8``.
@@ -120,6 +166,22 @@ class RAFTRegistrar(Registrar):
             change = upsample_flow(flow=coords1 - coords_start, up_mask=up_mask)
             flows.append(change if flow_init is None else flow_init + change)
         return flows
+
+
+def _frozen_guide(guide: str | Path | dict | None) -> RAFTRegistrar | None:
+    """The guide network, frozen: from a usflow checkpoint or weights file (training), or from its recorded
+    configuration (rebuilding a checkpoint, whose state dict then supplies the weights)."""
+    if guide is None:
+        return None
+    if isinstance(guide, (str, Path)):
+        net = load_registrar(guide)
+        if not isinstance(net, RAFTRegistrar):
+            raise ValueError(f"model.net.guide={guide}: expected a U-RAFT checkpoint, got a {type(net).__name__}")
+    else:
+        net = RAFTRegistrar(**dict(guide))
+    for p in net.parameters():
+        p.requires_grad_(False)
+    return net.eval()
 
 
 CHECKPOINT_PREFIX = "net.raft."  # RAFT's parameters in a usflow training checkpoint (RegistrationTask.net.raft)
