@@ -17,7 +17,7 @@ install: $(STAMP)
 
 demo: $(STAMP)
 	$(PY) train.py experiment=demo
-	$(PY) eval.py ckpt_path=weights/uraft_us_guided.pt
+	$(PY) eval.py ckpt_path=weights/uraft_us_guided2.pt
 
 test: $(STAMP)
 	$(PY) -m pytest -q
@@ -37,11 +37,11 @@ uraft: $(STAMP)
 	$(PY) train.py experiment=uraft_guided model.net.guide=$(URAFT_DIR)/us/checkpoints/best.ckpt \
 		test=false paths.output_dir=$(URAFT_DIR)/guided
 	$(PY) train.py experiment=uraft_guided model.net.guide=$(URAFT_DIR)/guided/checkpoints/best.ckpt \
-		model.net.guide_sigma=8 test=false paths.output_dir=$(URAFT_DIR)/guided2
+		model.net.guide_sigma=8 model.name=uraft_us_guided2 test=false paths.output_dir=$(URAFT_DIR)/guided2
 	$(PY) eval.py paths.output_dir=$(URAFT_DIR)/eval "ckpt_path=[$(URAFT_DIR)/us/checkpoints/best.ckpt,\
 		$(URAFT_DIR)/guided/checkpoints/best.ckpt,$(URAFT_DIR)/guided2/checkpoints/best.ckpt]"
 	$(PY) -c "from usflow.registration import export_weights as e; \
-		print('weights:', e('$(URAFT_DIR)/guided2/checkpoints/best.ckpt', '$(URAFT_DIR)/uraft_us_guided.pt'))"
+		print('weights:', e('$(URAFT_DIR)/guided2/checkpoints/best.ckpt', '$(URAFT_DIR)/uraft_us_guided2.pt'))"
 
 clean-venv:
 	rm -rf $(VENV)

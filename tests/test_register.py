@@ -81,7 +81,7 @@ def test_classical_warm_start_is_refined(pair, method):
     assert err(warm) < 0.8 * err(start)
 
 
-SHIPPED_WEIGHTS = Path(__file__).resolve().parents[1] / "weights" / "uraft_us_dis.pt"
+SHIPPED_WEIGHTS = Path(__file__).resolve().parents[1] / "weights" / "uraft_us_guided2.pt"
 
 
 @pytest.fixture(scope="module")
@@ -95,8 +95,9 @@ def phantom_compression():
 
 
 def test_shipped_uraft_registers_a_new_phantom_location(phantom_compression):
-    """The network `make uraft` trained (weights/, docs/registration.md) on an unseen anatomy: far better
-    than identity against the exact ground truth, and its vessel overlap at least DIS's, whose flow it refines."""
+    """The network `make uraft` trained (weights/, docs/registration.md) on an unseen anatomy, against the
+    exact ground truth: far better than identity, better than DIS (which it runs inside), and its vessel
+    overlap at least DIS's (measured: EPE 1.48 px vs DIS 3.10, IoU 0.967 vs 0.826)."""
     import torch
 
     from usflow.eval.metrics import vessel_iou
@@ -107,7 +108,7 @@ def test_shipped_uraft_registers_a_new_phantom_location(phantom_compression):
     flows = {m: register(reference.image, deformed.image, method=m) for m in ("identity", "dis")}
     flows["uraft"] = register(reference.image, deformed.image, method="uraft", checkpoint=str(SHIPPED_WEIGHTS), num_iters=6)
     assert err(flows["uraft"]) < 0.3 * err(flows["identity"])
+    assert err(flows["uraft"]) < 0.75 * err(flows["dis"])
     masks = [torch.from_numpy(m.astype(np.int64))[None] for m in (reference.mask, deformed.mask)]
     iou = {m: float(vessel_iou(*masks, flow_to_torch(f)[None])[0]) for m, f in flows.items()}
     assert iou["uraft"] >= iou["dis"] - 0.01
-    assert float(np.abs(flows["uraft"] - flows["dis"]).mean()) > 0.1  # the network changes DIS's flow
