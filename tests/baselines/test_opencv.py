@@ -48,3 +48,6 @@ def test_dis_variational_smoothness_weight():
         DISRegistrar(variational_alpha=0)
     with pytest.raises(ValueError, match="variational_iterations"):
         DISRegistrar(variational_iterations=-1)
+    with pytest.raises(ValueError, match="finest_scale"):
+        DISRegistrar(finest_scale=-1)
+    assert DISRegistrar(finest_scale=0)._dis.getFinestScale() == 0

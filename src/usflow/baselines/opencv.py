@@ -51,21 +51,34 @@ class FarnebackRegistrar(PairwiseRegistrar):
 class DISRegistrar(PairwiseRegistrar):
     """Dense Inverse Search flow (``cv2.DISOpticalFlow``), a fast coarse-to-fine patch method.
 
-    ``variational_alpha`` / ``variational_iterations``: the smoothness weight and iterations of DIS's
-    variational refinement (``None``: the preset's, 20 and 5 for "medium"). A larger weight trades
-    speckle-scale detail for smoothness; started from a good flow it lowers the error (docs/registration.md).
+    ``finest_scale``: the finest pyramid level searched (``None``: the preset's, 1 = half resolution for
+    "medium"; 0 = full resolution). ``variational_alpha`` / ``variational_iterations``: the smoothness
+    weight and iterations of DIS's variational refinement (``None``: the preset's, 20 and 5 for "medium").
+    A larger weight trades speckle-scale detail for smoothness; started from a good flow it lowers the
+    error (docs/registration.md).
     """
 
-    def __init__(self, *, preset: str = "medium", variational_alpha: float | None = None, variational_iterations: int | None = None):
+    def __init__(
+        self,
+        *,
+        preset: str = "medium",
+        finest_scale: int | None = None,
+        variational_alpha: float | None = None,
+        variational_iterations: int | None = None,
+    ):
         super().__init__()
         if preset not in _DIS_PRESETS:
             raise ValueError(f"preset: expected one of {', '.join(_DIS_PRESETS)}, got {preset!r}")
+        if finest_scale is not None and finest_scale < 0:
+            raise ValueError(f"finest_scale: expected a pyramid level >= 0, got {finest_scale}")
         if variational_alpha is not None and variational_alpha <= 0:
             raise ValueError(f"variational_alpha: expected a weight > 0, got {variational_alpha}")
         if variational_iterations is not None and variational_iterations < 0:
             raise ValueError(f"variational_iterations: expected >= 0, got {variational_iterations}")
         self.preset = preset
         self._dis = cv2.DISOpticalFlow_create(_DIS_PRESETS[preset])
+        if finest_scale is not None:
+            self._dis.setFinestScale(int(finest_scale))
         if variational_alpha is not None:
             self._dis.setVariationalRefinementAlpha(float(variational_alpha))
         if variational_iterations is not None:
