@@ -39,8 +39,7 @@ class PairwiseRegistrar(Registrar):
     @torch.no_grad()
     def forward(self, deformed: torch.Tensor, reference: torch.Tensor, flow_init: torch.Tensor | None = None) -> torch.Tensor:
         check_pair_batch(deformed, reference)
-        if flow_init is not None and flow_init.shape != (deformed.shape[0], 2, *deformed.shape[-2:]):
-            raise ValueError(f"flow_init: expected {(deformed.shape[0], 2, *deformed.shape[-2:])}, got {tuple(flow_init.shape)}")
+        check_flow_init(flow_init, deformed)
         to_u8 = lambda t: (t.detach().clamp(0, 1) * 255).round().to(torch.uint8).cpu().numpy()  # noqa: E731
         d, r = to_u8(deformed[:, 0]), to_u8(reference[:, 0])
         inits = [None] * d.shape[0] if flow_init is None else [flow_to_numpy(f) for f in flow_init.detach().cpu()]
@@ -64,3 +63,10 @@ def check_pair_batch(deformed: torch.Tensor, reference: torch.Tensor) -> None:
             f"registrar: expected deformed and reference of the same shape (B, 1, H, W), "
             f"got {tuple(deformed.shape)} and {tuple(reference.shape)}"
         )
+
+
+def check_flow_init(flow_init: torch.Tensor | None, deformed: torch.Tensor) -> None:
+    """A warm start, when given, must be one ``(B, 2, H, W)`` flow per pair of ``deformed`` ``(B, 1, H, W)``."""
+    expected = (deformed.shape[0], 2, *deformed.shape[-2:])
+    if flow_init is not None and tuple(flow_init.shape) != expected:
+        raise ValueError(f"flow_init: expected {expected}, got {tuple(flow_init.shape)}")

@@ -34,7 +34,7 @@ import torch.nn.functional as F
 from torchvision.models.optical_flow import raft_large, raft_small
 from torchvision.models.optical_flow._utils import make_coords_grid, upsample_flow
 
-from usflow.baselines.base import Registrar, check_pair_batch
+from usflow.baselines.base import Registrar, check_flow_init, check_pair_batch
 from usflow.baselines.opencv import DISRegistrar, FarnebackRegistrar
 from usflow.filters import gaussian_smooth
 from usflow.registration import load_registrar
@@ -112,8 +112,7 @@ class RAFTRegistrar(Registrar):
         """Flows ``(B, 2, H, W)`` after each of ``num_iters`` updates, from ``flow_init`` ``(B, 2, H, W)`` if
         given, else from the guide's and/or ``init_method``'s flow, else from zero."""
         check_pair_batch(deformed, reference)
-        if flow_init is not None and flow_init.shape != (deformed.shape[0], 2, *deformed.shape[-2:]):
-            raise ValueError(f"flow_init: expected {(deformed.shape[0], 2, *deformed.shape[-2:])}, got {tuple(flow_init.shape)}")
+        check_flow_init(flow_init, deformed)
         if flow_init is None:
             flow_init = self._initial_flow(deformed, reference)
         h, w = deformed.shape[-2:]
