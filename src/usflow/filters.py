@@ -13,7 +13,6 @@ def gaussian_smooth(tensor: torch.Tensor, sigma: float) -> torch.Tensor:
         raise ValueError(f"sigma: expected a width >= 0 px, got {sigma}")
     if sigma == 0:
         return tensor
-    size = 2 * round(3 * sigma) + 1
-    limit = 2 * min(tensor.shape[-2:]) - 1  # reflect padding needs the kernel within twice the side
-    size = min(size, limit if limit % 2 else limit - 1)
+    # odd, and within twice the side minus one (reflect padding needs it)
+    size = min(2 * round(3 * sigma) + 1, 2 * min(tensor.shape[-2:]) - 1)
     return gaussian_blur(tensor, [size, size], [sigma, sigma])
