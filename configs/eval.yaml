@@ -3,6 +3,7 @@ defaults:
   - data: palpation_pairs
   - model@methods.farneback: farneback
   - model@methods.dis: dis
+  - model@methods.dis_full_resolution: dis   # the best DIS on validation (bench/tune_baselines.py)
   - model@methods.demons: demons
   - model@methods.identity: identity
   - loss: none
@@ -21,3 +22,5 @@ ckpt_num_iters: null   # RAFT update iterations at test; null = as trained (more
 seed: 12345
 data:
   feature_radius: 8   # SIFT maps for the F-SSIM column
+methods:
+  dis_full_resolution: {name: dis_full_resolution, net: {finest_scale: 0}}

@@ -88,7 +88,7 @@ def test_eval_compares_methods_in_one_table(tiny_dataset, tmp_path):
     cfg = _compose("eval", [f"data.root={tiny_dataset}", TINY_PAIRS, f"ckpt_path={weights}"], out)
     rows = evaluate(cfg)
     by = {(r["method"], r["pair_set"]): r for r in rows}
-    assert set(m for m, _ in by) == {"farneback", "dis", "demons", "identity", "uraft_us_guided2", "ground truth"}
+    assert set(m for m, _ in by) == {"farneback", "dis", "dis_full_resolution", "demons", "identity", "uraft_us_guided2", "ground truth"}
     assert by[("uraft_us_guided2", "pairs_2N_10N")]["epe"] < by[("identity", "pairs_2N_10N")]["epe"]
     assert by[("ground truth", "pairs_2N_10N")]["epe"] == 0.0
     assert 0 < by[("dis", "pairs_2N_10N")]["f_ssim"] <= 1

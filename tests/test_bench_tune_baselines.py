@@ -1,0 +1,57 @@
+"""bench/tune_baselines.py on the tiny dataset with a two-setting grid per method."""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+from tests.test_entry_points import TINY_PAIRS
+
+SCRIPT = Path(__file__).resolve().parents[1] / "bench" / "tune_baselines.py"
+
+
+@pytest.fixture
+def tune(monkeypatch):
+    spec = importlib.util.spec_from_file_location("tune_baselines", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    monkeypatch.setattr(module, "GRIDS", {"dis": {"finest_scale": [0, 3]}, "farneback": {"winsize": [5, 21]}})
+
+    def run(*argv):
+        monkeypatch.setattr(sys, "argv", ["tune_baselines.py", *argv])
+        module.main()
+
+    return run
+
+
+def _rows(markdown: str, method: str) -> tuple[str, list[tuple[str, float]]]:
+    """The section of ``method``: the setting it names as tuned, and its rows (setting, EPE) in order."""
+    section = markdown.split(f"### {method}")[1].split("###")[0]
+    tuned = section.split("Tuned: ")[1].split(".\n")[0]
+    rows = [line.split("|")[1:3] for line in section.splitlines() if line.startswith(f"| {method} (")]
+    return tuned, [(name.strip(), float(epe)) for name, epe in rows]
+
+
+def test_tuning_picks_the_lowest_validation_error(tune, tiny_dataset, tmp_path):
+    out = tmp_path / "tuned"
+    tune("--methods", "dis", "farneback", "--val-forces", "6", "10", "--out", str(out), f"data.root={tiny_dataset}", TINY_PAIRS)
+    validation = (out / "validation.md").read_text()
+    for method in ("dis", "farneback"):
+        tuned, rows = _rows(validation, method)
+        epes = [epe for _, epe in rows]
+        assert len(rows) == 3 and epes == sorted(epes)  # two grid settings and the default, best first
+        assert tuned == rows[0][0]
+    test = (out / "test.md").read_text()
+    for row in ("dis (default)", "dis tuned", "farneback (default)", "farneback tuned"):
+        assert f"| {row} | pairs_2N_10N |" in test
+    assert (out / "validation_pareto.png").stat().st_size > 0
+
+
+def test_existing_output_folder_is_left_alone(tune, tiny_dataset, tmp_path):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("keep")
+    with pytest.raises(SystemExit):
+        tune("--methods", "dis", "--out", str(out), f"data.root={tiny_dataset}")
+    assert (out / "notes.txt").read_text() == "keep"
