@@ -6,7 +6,7 @@ split, the best setting of each method then measured on the test pair sets besid
 
 Validation pairs: the val split's 2 N → 6, 10 and 14 N pairs, the pairs every U-RAFT choice in
 docs/registration.md was made on; ``--checkpoint`` scores trained registrars on the same pairs (and on the
-test sets), ``--chain-alpha`` a guided chain's DIS step at other smoothness weights. Writes, under
+test sets), ``--chain-alpha`` a guided chain with its DIS step at other smoothness weights. Writes, under
 ``--out`` (default outputs/tune_baselines, never overwritten): validation.md (every setting, best first),
 test.md / test.csv (eval.py's columns) and validation_pareto.png (EPE against SSIM, with the true flow's
 SSIM: SSIM above it means the flow fits speckle rather than tissue).
@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -81,12 +82,10 @@ def grid_settings(grid: dict[str, list]) -> list[dict]:
     return [dict(zip(grid, combo)) for combo in itertools.product(*grid.values())]
 
 
-def with_dis_alpha(net: Registrar, alpha: float | None) -> Registrar:
-    """``net`` (a U-RAFT guiding DIS) with its DIS step's variational weight set to ``alpha`` (``None``: as
-    trained). It is the chain's SSIM / EPE trade-off; the refinement stays the one trained."""
-    options = dict(net.config["init_options"])
-    if alpha is not None:
-        options["variational_alpha"] = alpha
+def with_dis_alpha(net: Registrar, alpha: float) -> Registrar:
+    """``net`` (a U-RAFT guiding DIS), changed in place: its DIS step's variational weight set to ``alpha``.
+    It is the chain's SSIM / EPE trade-off; the refinement stays the one trained."""
+    options = {**net.config["init_options"], "variational_alpha": alpha}
     net.initialiser = CLASSICAL["dis"](**options)
     return net
 
@@ -108,6 +107,9 @@ def pareto_figure(points: dict[str, list[dict]], truth_ssim: float, path: Path) 
     ax.axvline(truth_ssim, color="k", linestyle="--", linewidth=1, label=f"true flow's SSIM ({truth_ssim:.3f})")
     ax.set_xlabel("SSIM(I'_d, I_d)")
     ax.set_yscale("log")
+    ax.yaxis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1.0, 1.5, 2.0, 3.0, 5.0)))
+    ax.yaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+    ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_ylabel("EPE px, log scale (lower is better)")
     ax.set_title("validation pairs")
     ax.legend(fontsize=8)
@@ -173,8 +175,9 @@ def main() -> None:
         chosen[name] = net
         if args.chain_alpha and net.config.get("init_method") == "dis":
             for alpha in args.chain_alpha:
-                scores.append((f"{name}, DIS alpha={alpha:g}", measure(with_dis_alpha(net, alpha), val)))
-            with_dis_alpha(net, None)
+                variant = with_dis_alpha(load_registrar(path), alpha)
+                scores.append((f"{name}, DIS alpha={alpha:g}", measure(variant, val)))
+                chosen[scores[-1][0]] = variant
         elif args.chain_alpha:
             print(f"--chain-alpha: {name} runs no DIS step, scored as it is")
         points[name] = [{k: mean(v, k) for k in SCORED} for _, v in scores]

@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import torch
 
 from tests.test_entry_points import TINY_PAIRS
 
@@ -55,3 +56,21 @@ def test_existing_output_folder_is_left_alone(tune, tiny_dataset, tmp_path):
     with pytest.raises(SystemExit):
         tune("--methods", "dis", "--out", str(out), f"data.root={tiny_dataset}")
     assert (out / "notes.txt").read_text() == "keep"
+
+
+def test_chain_alpha_rescores_a_guided_chain_with_other_dis_weights(tune, tiny_dataset, tmp_path):
+    from tests.models.test_raft import _save_registrar
+    from usflow.models.raft import RAFTRegistrar
+
+    torch.manual_seed(0)
+    net = RAFTRegistrar(num_iters=1, init_method="dis", init_options={"variational_alpha": 40.0})
+    chain = _save_registrar(net, tmp_path / "chain.pt")
+    out = tmp_path / "tuned"
+    tune("--methods", "dis", "--val-forces", "6", "10", "--checkpoint", chain, "--chain-alpha", "1", "400",
+         "--out", str(out), f"data.root={tiny_dataset}", TINY_PAIRS)
+    section = (out / "validation.md").read_text().split("### chain")[1]
+    rows = {line.split("|")[1].strip(): float(line.split("|")[2]) for line in section.splitlines() if line.startswith("| chain")}
+    assert set(rows) == {"chain", "chain, DIS alpha=1", "chain, DIS alpha=400"}
+    assert len(set(rows.values())) == 3  # the weight reached DIS: three different flows
+    test = (out / "test.md").read_text()
+    assert "| chain, DIS alpha=400 | pairs_2N_10N |" in test and "| chain | pairs_2N_10N |" in test
