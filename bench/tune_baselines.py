@@ -82,6 +82,34 @@ def grid_settings(grid: dict[str, list]) -> list[dict]:
     return [dict(zip(grid, combo)) for combo in itertools.product(*grid.values())]
 
 
+def summary(values: dict[str, list[float]]) -> dict[str, float]:
+    return {key: mean(values, key) for key in SCORED}
+
+
+def tune(method: str, val: list[dict]) -> tuple[list[tuple[str, dict]], dict]:
+    """Every setting of ``method``'s grid and its default scored on ``val``: ``[(label, values)]`` and the
+    setting with the lowest mean EPE."""
+    scores, settings = [], grid_settings(GRIDS[method])
+    for setting in tqdm(settings, desc=f"tuning {method}", unit="setting"):
+        scores.append((label(method, setting), measure(CLASSICAL[method](**setting), val)))
+    best = settings[int(np.argmin([mean(v, "epe") for _, v in scores]))]
+    print(f"{method}: best on validation {label(method, best)}, EPE {min(mean(v, 'epe') for _, v in scores):.3f} px")
+    scores.append((label(method, {}), measure(CLASSICAL[method](), val)))
+    return scores, best
+
+
+def checkpoint_variants(path: str, name: str, chain_alphas: list[float]) -> dict[str, Registrar]:
+    """The checkpoint's registrar as trained and, if it runs DIS, at each of ``chain_alphas``."""
+    net = load_registrar(path)
+    variants = {name: net}
+    if chain_alphas and net.config.get("init_method") != "dis":
+        print(f"--chain-alpha: {name} runs no DIS step, scored as it is")
+        return variants
+    for alpha in chain_alphas:
+        variants[f"{name}, DIS alpha={alpha:g}"] = with_dis_alpha(load_registrar(path), alpha)
+    return variants
+
+
 def with_dis_alpha(net: Registrar, alpha: float) -> Registrar:
     """``net`` (a U-RAFT guiding DIS), changed in place: its DIS step's variational weight set to ``alpha``.
     It is the chain's SSIM / EPE trade-off; the refinement stays the one trained."""
@@ -153,42 +181,29 @@ def main() -> None:
         for name, spec in data.test_specs.items()
     }
 
-    truth = {"ssim": float(np.mean([registration_metrics(b, b["flow"])["ssim"].mean() for b in val]))}
-    chosen: dict[str, Registrar] = {}
-    points: dict[str, list[dict]] = {}
+    truth_ssim = float(torch.cat([registration_metrics(b, b["flow"])["ssim"] for b in val]).mean())
+    chosen: dict[str, Registrar] = {}  # name → registrar measured on the test sets
+    points: dict[str, list[dict]] = {}  # figure group → mean validation scores
     tables = []
     for method in args.methods:
-        scores = []
-        for setting in tqdm(grid_settings(GRIDS[method]), desc=f"tuning {method}", unit="setting"):
-            scores.append((label(method, setting), measure(CLASSICAL[method](**setting), val), setting))
-        best_name, best_values, best_setting = min(scores, key=lambda s: mean(s[1], "epe"))
-        print(f"{method}: best on validation {best_name}, EPE {mean(best_values, 'epe'):.3f} px")
-        chosen[label(method, {})] = CLASSICAL[method]()
-        chosen[f"{method} tuned"] = CLASSICAL[method](**best_setting)
-        scores.append((label(method, {}), measure(CLASSICAL[method](), val), {}))
-        points[method] = [{k: mean(v, k) for k in SCORED} for _, v, _ in scores]
-        tables.append(f"### {method}\n\nTuned: {best_name}.\n\n" + validation_table([(n, v) for n, v, _ in scores]))
+        scores, best = tune(method, val)
+        chosen[label(method, {})], chosen[f"{method} tuned"] = CLASSICAL[method](), CLASSICAL[method](**best)
+        points[method] = [summary(v) for _, v in scores]
+        tables.append(f"### {method}\n\nTuned: {label(method, best)}.\n\n" + validation_table(scores))
     for path in args.checkpoint:
-        net = load_registrar(path)
         name = f"{Path(path).parents[1].name}/{Path(path).name}" if Path(path).suffix == ".ckpt" else Path(path).stem
-        scores = [(name, measure(net, val))]
-        chosen[name] = net
-        if args.chain_alpha and net.config.get("init_method") == "dis":
-            for alpha in args.chain_alpha:
-                variant = with_dis_alpha(load_registrar(path), alpha)
-                scores.append((f"{name}, DIS alpha={alpha:g}", measure(variant, val)))
-                chosen[scores[-1][0]] = variant
-        elif args.chain_alpha:
-            print(f"--chain-alpha: {name} runs no DIS step, scored as it is")
-        points[name] = [{k: mean(v, k) for k in SCORED} for _, v in scores]
+        variants = checkpoint_variants(path, name, args.chain_alpha)
+        scores = [(variant, measure(net, val)) for variant, net in variants.items()]
+        chosen.update(variants)
+        points[name] = [summary(v) for _, v in scores]
         tables.append(f"### {name}\n\n" + validation_table(scores))
 
     out.mkdir(parents=True)
     (out / "validation.md").write_text(
         f"Validation: {sum(len(b['flow']) for b in val)} pairs, 2 N → {', '.join(f'{f:g}' for f in args.val_forces)} N; "
-        f"the true flow's SSIM is {truth['ssim']:.3f}.\n\n" + "\n".join(tables)
+        f"the true flow's SSIM is {truth_ssim:.3f}.\n\n" + "\n".join(tables)
     )
-    pareto_figure(points, truth["ssim"], out / "validation_pareto.png")
+    pareto_figure(points, truth_ssim, out / "validation_pareto.png")
     rows = []
     for name, net in tqdm(chosen.items(), desc="test sets", unit="method"):
         rows += summarise(name, {pair_set: measure(net, batches) for pair_set, batches in tests.items()})
