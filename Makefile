@@ -26,9 +26,9 @@ bench: $(STAMP)
 	$(PY) bench/bench_sim.py
 
 # U-RAFT from nothing (docs/registration.md): U-RAFT `us` from scratch (us); a copy of it fine-tuned to
-# correct DIS started from its smoothed flow (guided); the same once more, guided by that, with DIS at full
-# resolution (guided2); the registration table; the final network exported alone. ~35 min on 2 CPU cores. Never writes into an
-# existing URAFT_DIR.
+# correct DIS started from its smoothed flow (guided); the same once more, guided by that, with DIS at
+# full resolution (guided2); the registration table; the final network exported alone. ~35 min on 2 CPU
+# cores. Never writes into an existing URAFT_DIR.
 URAFT_DIR ?= outputs/uraft
 uraft: $(STAMP)
 	@test ! -e $(URAFT_DIR) || { echo "$(URAFT_DIR) exists: move it away or set URAFT_DIR=<new folder>"; exit 1; }
