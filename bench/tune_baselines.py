@@ -92,8 +92,9 @@ def tune(method: str, val: list[dict]) -> tuple[list[tuple[str, dict]], dict]:
     scores, settings = [], grid_settings(GRIDS[method])
     for setting in tqdm(settings, desc=f"tuning {method}", unit="setting"):
         scores.append((label(method, setting), measure(CLASSICAL[method](**setting), val)))
-    best = settings[int(np.argmin([mean(v, "epe") for _, v in scores]))]
-    print(f"{method}: best on validation {label(method, best)}, EPE {min(mean(v, 'epe') for _, v in scores):.3f} px")
+    epes = [mean(v, "epe") for _, v in scores]
+    best = settings[int(np.argmin(epes))]
+    print(f"{method}: best on validation {label(method, best)}, EPE {min(epes):.3f} px")
     scores.append((label(method, {}), measure(CLASSICAL[method](), val)))
     return scores, best
 

@@ -1,9 +1,11 @@
-"""Shared fixtures: a tiny dataset in the usflow format with exact ground truth (no simulator needed)."""
+"""Shared fixtures: a tiny dataset in the usflow format with exact ground truth (no simulator needed), and
+registrars written as weights files."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 from scipy.ndimage import gaussian_filter
 
 from usflow.data.format import DatasetInfo, write_dataset_info, write_sequence
@@ -11,6 +13,19 @@ from usflow.flow import warp
 
 TINY_SIZE = 64
 TINY_FORCES = [2.0, 4.0, 6.0, 8.0, 10.0, 12.0]
+
+
+def save_registrar(net: torch.nn.Module, path) -> str:
+    """A registrar ``net`` (with its ``config``) as a usflow weights file (what ``export_weights`` writes)."""
+    cls = type(net)
+    torch.save(
+        {
+            "registrar": {"target": f"{cls.__module__}.{cls.__qualname__}", "kwargs": net.config},
+            "state_dict": {f"net.{k}": v for k, v in net.state_dict().items()},
+        },
+        path,
+    )
+    return str(path)
 
 
 def smooth_field(size: int, rng: np.random.Generator, amplitude: float) -> np.ndarray:

@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 import torch
 
-from tests.test_entry_points import TINY_PAIRS
+from .conftest import save_registrar
+from .test_entry_points import TINY_PAIRS
 
 SCRIPT = Path(__file__).resolve().parents[1] / "bench" / "tune_baselines.py"
 
@@ -59,12 +60,11 @@ def test_existing_output_folder_is_left_alone(tune, tiny_dataset, tmp_path):
 
 
 def test_chain_alpha_rescores_a_guided_chain_with_other_dis_weights(tune, tiny_dataset, tmp_path):
-    from tests.models.test_raft import _save_registrar
     from usflow.models.raft import RAFTRegistrar
 
     torch.manual_seed(0)
     net = RAFTRegistrar(num_iters=1, init_method="dis", init_options={"variational_alpha": 40.0})
-    chain = _save_registrar(net, tmp_path / "chain.pt")
+    chain = save_registrar(net, tmp_path / "chain.pt")
     out = tmp_path / "tuned"
     tune("--methods", "dis", "--val-forces", "6", "10", "--checkpoint", chain, "--chain-alpha", "1", "400",
          "--out", str(out), f"data.root={tiny_dataset}", TINY_PAIRS)

@@ -6,6 +6,8 @@ import torch
 from usflow.flow import warp
 from usflow.models.raft import RAFTRegistrar, _padding
 
+from ..conftest import save_registrar
+
 
 def test_padding_rules():
     assert _padding(128, 128, 128) == (0, 0, 0, 0)
@@ -88,19 +90,6 @@ def test_classical_initialiser_starts_from_its_flow():
     assert tuned.config["init_options"] == {"variational_alpha": 40.0}
 
 
-def _save_registrar(net: RAFTRegistrar, path) -> str:
-    """``net`` as a usflow weights file (what ``export_weights`` writes)."""
-    cls = type(net)
-    torch.save(
-        {
-            "registrar": {"target": f"{cls.__module__}.{cls.__qualname__}", "kwargs": net.config},
-            "state_dict": {f"net.{k}": v for k, v in net.state_dict().items()},
-        },
-        path,
-    )
-    return str(path)
-
-
 def test_guide_seeds_the_classical_method_and_stays_frozen(tmp_path):
     from usflow.baselines.opencv import DISRegistrar
     from usflow.filters import gaussian_smooth
@@ -108,7 +97,7 @@ def test_guide_seeds_the_classical_method_and_stays_frozen(tmp_path):
 
     ref, deformed, _ = _shifted_pair()
     torch.manual_seed(2)
-    guide_file = _save_registrar(RAFTRegistrar(num_iters=2), tmp_path / "guide.pt")
+    guide_file = save_registrar(RAFTRegistrar(num_iters=2), tmp_path / "guide.pt")
     guided = RAFTRegistrar(num_iters=1, init_method="dis", guide=guide_file, guide_sigma=4.0).train()
     assert not guided.guide.training and not any(p.requires_grad for p in guided.guide.parameters())
     assert guided.trainable and guided.config["guide"] == guided.guide.config
@@ -117,7 +106,7 @@ def test_guide_seeds_the_classical_method_and_stays_frozen(tmp_path):
         expected = DISRegistrar()(deformed, ref, flow_init=seed)
         torch.testing.assert_close(guided._initial_flow(deformed, ref), expected)
     # a checkpoint of the guided network rebuilds it, guide weights included
-    rebuilt = load_registrar(_save_registrar(guided, tmp_path / "guided.pt"))
+    rebuilt = load_registrar(save_registrar(guided, tmp_path / "guided.pt"))
     guided.eval()
     with torch.no_grad():
         torch.testing.assert_close(rebuilt(deformed, ref), guided(deformed, ref))
