@@ -2,11 +2,12 @@
 split, the best setting of each method then measured on the test pair sets beside its default.
 
     .venv/bin/python bench/tune_baselines.py [--methods dis farneback demons] [--checkpoint A.ckpt ...]
-        [--out DIR] [hydra overrides of eval.py's config, e.g. data.root=DIR]
+        [--chain-alpha A ...] [--final-alpha A ...] [--out DIR] [hydra overrides of eval.py's config, e.g. data.root=DIR]
 
 Validation pairs: the val split's 2 N → 6, 10 and 14 N pairs, the pairs every U-RAFT choice in
 docs/registration.md was made on; ``--checkpoint`` scores trained registrars on the same pairs (and on the
-test sets), ``--chain-alpha`` a guided chain with its DIS step at other smoothness weights. Writes, under
+test sets), ``--chain-alpha`` a guided chain with its DIS step at other smoothness weights, ``--final-alpha``
+each checkpoint with a final variational refinement at these smoothness weights. Writes, under
 ``--out`` (default outputs/tune_baselines, never overwritten): validation.md (every setting, best first),
 test.md / test.csv (eval.py's columns) and validation_pareto.png (EPE against SSIM, with the true flow's
 SSIM: SSIM above it means the flow fits speckle rather than tissue).
@@ -32,6 +33,7 @@ from torch.utils.data import DataLoader  # noqa: E402
 from tqdm.auto import tqdm  # noqa: E402
 
 from usflow.baselines.base import Registrar  # noqa: E402
+from usflow.baselines.opencv import VariationalRefinementRegistrar  # noqa: E402
 from usflow.data.datasets import ForcePairDataset, PairSpec  # noqa: E402
 from usflow.eval.metrics import registration_metrics  # noqa: E402
 from usflow.eval.tables import summarise, write_tables  # noqa: E402
@@ -99,15 +101,19 @@ def tune(method: str, val: list[dict]) -> tuple[list[tuple[str, dict]], dict]:
     return scores, best
 
 
-def checkpoint_variants(path: str, name: str, chain_alphas: list[float]) -> dict[str, Registrar]:
-    """The checkpoint's registrar as trained and, if it runs DIS, at each of ``chain_alphas``."""
+def checkpoint_variants(path: str, name: str, chain_alphas: list[float], final_alphas: list[float]) -> dict[str, Registrar]:
+    """The checkpoint's registrar as trained; if it runs DIS, at each of ``chain_alphas``; if it is a U-RAFT,
+    with a final refinement at each of ``final_alphas``."""
     net = load_registrar(path)
     variants = {name: net}
     if chain_alphas and net.config.get("init_method") != "dis":
         print(f"--chain-alpha: {name} runs no DIS step, scored as it is")
-        return variants
-    for alpha in chain_alphas:
-        variants[f"{name}, DIS alpha={alpha:g}"] = with_dis_alpha(load_registrar(path), alpha)
+    elif chain_alphas:
+        variants.update({f"{name}, DIS alpha={a:g}": with_dis_alpha(load_registrar(path), a) for a in chain_alphas})
+    if final_alphas and not hasattr(net, "final_refiner"):
+        print(f"--final-alpha: {name} is not a U-RAFT, scored as it is")
+    elif final_alphas:
+        variants.update({f"{name}, final alpha={a:g}": with_final_alpha(load_registrar(path), a) for a in final_alphas})
     return variants
 
 
@@ -116,6 +122,14 @@ def with_dis_alpha(net: Registrar, alpha: float) -> Registrar:
     It is the chain's SSIM / EPE trade-off; the refinement stays the one trained."""
     options = {**net.config["init_options"], "variational_alpha": alpha}
     net.initialiser = CLASSICAL["dis"](**options)
+    return net
+
+
+def with_final_alpha(net: Registrar, alpha: float) -> Registrar:
+    """``net`` (a U-RAFT), changed in place: its final variational refinement (added if it had none) at
+    smoothness weight ``alpha``, the other options as recorded or OpenCV's defaults."""
+    options = {**(net.config.get("final_refinement") or {}), "alpha": alpha}
+    net.final_refiner = VariationalRefinementRegistrar(**options)
     return net
 
 
@@ -154,6 +168,8 @@ def main() -> None:
     parser.add_argument("--checkpoint", nargs="*", default=[], help="trained registrars to score on the same pairs")
     parser.add_argument("--chain-alpha", nargs="*", type=float, default=[], metavar="ALPHA",
                         help="also score each checkpoint (a U-RAFT guiding DIS) with its DIS step at these weights")
+    parser.add_argument("--final-alpha", nargs="*", type=float, default=[], metavar="ALPHA",
+                        help="also score each checkpoint (a U-RAFT) with a final variational refinement at these weights")
     parser.add_argument("--out", default="outputs/tune_baselines", help="output folder (must not exist)")
     parser.add_argument("--val-forces", nargs="+", type=float, default=[6.0, 10.0, 14.0], metavar="N",
                         help="validation pairs: 2 N against each of these forces")
@@ -193,7 +209,7 @@ def main() -> None:
         tables.append(f"### {method}\n\nTuned: {label(method, best)}.\n\n" + validation_table(scores))
     for path in args.checkpoint:
         name = f"{Path(path).parents[1].name}/{Path(path).name}" if Path(path).suffix == ".ckpt" else Path(path).stem
-        variants = checkpoint_variants(path, name, args.chain_alpha)
+        variants = checkpoint_variants(path, name, args.chain_alpha, args.final_alpha)
         scores = [(variant, measure(net, val)) for variant, net in variants.items()]
         chosen.update(variants)
         points[name] = [summary(v) for _, v in scores]

@@ -5,7 +5,7 @@ import pytest
 import torch
 from scipy.ndimage import gaussian_filter
 
-from usflow.baselines import DISRegistrar, FarnebackRegistrar, IdentityRegistrar
+from usflow.baselines import DISRegistrar, FarnebackRegistrar, IdentityRegistrar, VariationalRefinementRegistrar
 from usflow.flow import flow_to_numpy, warp
 
 from ..conftest import smooth_field
@@ -51,3 +51,25 @@ def test_dis_variational_smoothness_weight():
     with pytest.raises(ValueError, match="finest_scale"):
         DISRegistrar(finest_scale=-1)
     assert DISRegistrar(finest_scale=0)._dis.getFinestScale() == 0
+
+
+def test_variational_refinement_moves_a_close_flow_towards_the_truth():
+    """Started from the true flow plus a 1.5 px offset, the refinement ends closer to the truth; a weight or
+    iteration count out of range fails clearly."""
+    rng = np.random.default_rng(6)
+    ref = gaussian_filter(rng.random((96, 96)), 1.5)
+    ref = ((ref - ref.min()) / np.ptp(ref)).astype(np.float32)
+    gt = smooth_field(96, rng, amplitude=3.0)
+    deformed = warp(ref, gt)
+    start = gt + np.array([1.5, -1.0], np.float32)
+    pair = torch.from_numpy(deformed)[None, None], torch.from_numpy(ref)[None, None]
+    start_t = torch.from_numpy(start).permute(2, 0, 1)[None].contiguous()
+    refined = flow_to_numpy(VariationalRefinementRegistrar(iterations=10)(*pair, flow_init=start_t))[0]
+    inner = (slice(8, -8), slice(8, -8))
+    err = lambda f: np.linalg.norm(f - gt, axis=-1)[inner].mean()  # noqa: E731
+    assert err(refined) < 0.5 * err(start)
+    assert np.abs(flow_to_numpy(start_t)[0] - start).max() == 0  # the warm start is not changed in place
+    with pytest.raises(ValueError, match="alpha, delta, gamma"):
+        VariationalRefinementRegistrar(alpha=-1.0)
+    with pytest.raises(ValueError, match="iterations"):
+        VariationalRefinementRegistrar(iterations=0)

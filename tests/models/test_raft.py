@@ -130,3 +130,26 @@ def test_output_smoothing_is_applied_to_every_iteration():
         for a, b in zip(plain.iterations(deformed, ref), smooth.iterations(deformed, ref)):
             torch.testing.assert_close(b, gaussian_smooth(a, 3.0))
             assert (b[..., 1:] - b[..., :-1]).abs().mean() < (a[..., 1:] - a[..., :-1]).abs().mean()
+
+
+def test_final_refinement_changes_the_output_not_the_iterations(tmp_path):
+    from usflow.baselines.opencv import VariationalRefinementRegistrar
+    from usflow.registration import load_registrar
+
+    ref, deformed, _ = _shifted_pair()
+    torch.manual_seed(4)
+    plain = RAFTRegistrar(num_iters=2).eval()
+    polished = RAFTRegistrar(num_iters=2, final_refinement={"alpha": 15.0}).eval()
+    polished.load_state_dict(plain.state_dict())
+    assert polished.config["final_refinement"] == {"alpha": 15.0}
+    with torch.no_grad():
+        for a, b in zip(plain.iterations(deformed, ref), polished.iterations(deformed, ref)):
+            torch.testing.assert_close(a, b)
+        last = plain(deformed, ref)
+        expected = VariationalRefinementRegistrar(alpha=15.0)(deformed, ref, flow_init=last)
+        assert not torch.allclose(expected, last)
+        torch.testing.assert_close(polished(deformed, ref), expected)
+        rebuilt = load_registrar(save_registrar(polished, tmp_path / "polished.pt"))
+        torch.testing.assert_close(rebuilt(deformed, ref), expected)
+    with pytest.raises(ValueError, match="iterations"):
+        RAFTRegistrar(final_refinement={"iterations": 0})

@@ -89,6 +89,33 @@ class DISRegistrar(PairwiseRegistrar):
         return self._dis.calc(deformed, reference, initial).astype(np.float32)
 
 
+class VariationalRefinementRegistrar(PairwiseRegistrar):
+    """OpenCV's variational refinement (``cv2.VariationalRefinement``, DIS's last step) alone, at full resolution.
+
+    Minimises ``delta`` · brightness constancy + ``gamma`` · gradient constancy + ``alpha`` · smoothness by
+    ``iterations`` fixed-point steps, starting from ``flow_init`` (zero if none); the defaults are OpenCV's.
+    It does no search: it only moves a flow that is already close, so it is a last step after a network
+    (``RAFTRegistrar``'s ``final_refinement``), matching the speckle within the flow's basin.
+    """
+
+    def __init__(self, *, alpha: float = 20.0, delta: float = 5.0, gamma: float = 10.0, iterations: int = 5):
+        super().__init__()
+        if min(alpha, delta, gamma) < 0:
+            raise ValueError(f"alpha, delta, gamma: expected weights >= 0, got {alpha}, {delta}, {gamma}")
+        if iterations < 1:
+            raise ValueError(f"iterations: expected >= 1, got {iterations}")
+        self._refinement = cv2.VariationalRefinement_create()
+        self._refinement.setAlpha(float(alpha))
+        self._refinement.setDelta(float(delta))
+        self._refinement.setGamma(float(gamma))
+        self._refinement.setFixedPointIterations(int(iterations))
+
+    def register_pair(self, deformed: np.ndarray, reference: np.ndarray, flow_init: np.ndarray | None = None) -> np.ndarray:
+        flow = np.zeros((*deformed.shape, 2), np.float32) if flow_init is None else _writable(flow_init)
+        self._refinement.calc(deformed, reference, flow)  # in place
+        return flow
+
+
 def _writable(flow: np.ndarray) -> np.ndarray:
     """A contiguous float32 copy of an ``(H, W, 2)`` flow: OpenCV refines a given flow in place."""
     return np.array(flow, dtype=np.float32, order="C", copy=True)

@@ -18,6 +18,12 @@ zero finds the large-scale shape of a compression (where tissue under a collapsi
 noisy at the speckle scale; a classical method started there is speckle-precise within that basin;
 the refinement corrects what is left (docs/registration.md).
 
+``final_refinement`` (options of :class:`~usflow.baselines.opencv.VariationalRefinementRegistrar`, e.g.
+``{alpha: 15}``): the network's final flow is refined by OpenCV's variational refinement at full resolution,
+which matches the speckle the network's smooth flow leaves unmatched (higher SSIM at equal EPE,
+docs/registration.md). It is applied by ``forward`` only — the losses score :meth:`iterations` — so it
+changes what the network outputs (validation, test, :func:`usflow.register`), not what it learns.
+
 ``output_sigma``: every iteration's flow is Gaussian-smoothed by that much before it is returned (and
 scored by the loss): tissue deformation is smooth at the speckle scale, the photometric evidence is not.
 
@@ -35,7 +41,7 @@ from torchvision.models.optical_flow import raft_large, raft_small
 from torchvision.models.optical_flow._utils import make_coords_grid, upsample_flow
 
 from usflow.baselines.base import Registrar, check_flow_init, check_pair_batch
-from usflow.baselines.opencv import DISRegistrar, FarnebackRegistrar
+from usflow.baselines.opencv import DISRegistrar, FarnebackRegistrar, VariationalRefinementRegistrar
 from usflow.filters import gaussian_smooth
 from usflow.registration import load_registrar
 from usflow.torch_files import load_torch_file
@@ -60,6 +66,7 @@ class RAFTRegistrar(Registrar):
         guide: str | Path | dict | None = None,
         guide_sigma: float = 8.0,
         output_sigma: float = 0.0,
+        final_refinement: dict | None = None,
     ):
         super().__init__()
         if variant not in VARIANTS:
@@ -79,11 +86,13 @@ class RAFTRegistrar(Registrar):
         self.initialiser = INITIALISERS[init_method](**init_options) if init_method else None
         self.guide = _frozen_guide(guide)
         self.guide_sigma, self.output_sigma = guide_sigma, output_sigma
+        final_refinement = None if final_refinement is None else dict(final_refinement)
+        self.final_refiner = None if final_refinement is None else VariationalRefinementRegistrar(**final_refinement)
         # rebuilds it (no weights path; a guide's weights are in the state dict)
         self.config = {
             "variant": variant, "num_iters": num_iters, "min_size": min_size, "init_method": init_method,
             "init_options": init_options, "guide": None if self.guide is None else self.guide.config, "guide_sigma": guide_sigma,
-            "output_sigma": output_sigma,
+            "output_sigma": output_sigma, "final_refinement": final_refinement,
         }
         self.raft = VARIANTS[variant](weights=None, progress=False)
         # Near-black ultrasound regions (lumens, shadows, masked images) drive activations subnormal,
@@ -93,7 +102,9 @@ class RAFTRegistrar(Registrar):
             load_raft_weights(self.raft, pretrained, variant)
 
     def forward(self, deformed: torch.Tensor, reference: torch.Tensor, flow_init: torch.Tensor | None = None) -> torch.Tensor:
-        return self.iterations(deformed, reference, flow_init=flow_init)[-1]
+        """The last iteration's flow ``(B, 2, H, W)``, through the final refinement if there is one."""
+        flow = self.iterations(deformed, reference, flow_init=flow_init)[-1]
+        return flow if self.final_refiner is None else self.final_refiner(deformed, reference, flow_init=flow)
 
     def train(self, mode: bool = True) -> "RAFTRegistrar":
         super().train(mode)
