@@ -2,12 +2,13 @@
 split, the best setting of each method then measured on the test pair sets beside its default.
 
     .venv/bin/python bench/tune_baselines.py [--methods dis farneback demons] [--checkpoint A.ckpt ...]
-        [--chain-alpha A ...] [--final-alpha A ...] [--out DIR] [hydra overrides of eval.py's config, e.g. data.root=DIR]
+        [--chain-alpha A ...] [--final-refinement STEPS ...] [--out DIR] [hydra overrides of eval.py's config, e.g. data.root=DIR]
 
 Validation pairs: the val split's 2 N → 6, 10 and 14 N pairs, the pairs every U-RAFT choice in
 docs/registration.md was made on; ``--checkpoint`` scores trained registrars on the same pairs (and on the
-test sets), ``--chain-alpha`` a guided chain with its DIS step at other smoothness weights, ``--final-alpha``
-each checkpoint with a final variational refinement at these smoothness weights. Writes, under
+test sets), ``--chain-alpha`` a guided chain with its DIS step at other smoothness weights,
+``--final-refinement`` each checkpoint with these final variational refinements (YAML lists of steps, as
+``model.net.final_refinement``). Writes, under
 ``--out`` (default outputs/tune_baselines, never overwritten): validation.md (every setting, best first),
 test.md / test.csv (eval.py's columns) and validation_pareto.png (EPE against SSIM, with the true flow's
 SSIM: SSIM above it means the flow fits speckle rather than tissue).
@@ -27,6 +28,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
+import yaml  # noqa: E402
 from hydra import compose, initialize_config_dir  # noqa: E402
 from hydra.utils import instantiate  # noqa: E402
 from torch.utils.data import DataLoader  # noqa: E402
@@ -101,19 +103,22 @@ def tune(method: str, val: list[dict]) -> tuple[list[tuple[str, dict]], dict]:
     return scores, best
 
 
-def checkpoint_variants(path: str, name: str, chain_alphas: list[float], final_alphas: list[float]) -> dict[str, Registrar]:
+def checkpoint_variants(
+    path: str, name: str, chain_alphas: list[float], final_refinements: dict[str, list[dict]]
+) -> dict[str, Registrar]:
     """The checkpoint's registrar as trained; if it runs DIS, at each of ``chain_alphas``; if it is a U-RAFT,
-    with a final refinement at each of ``final_alphas``."""
+    with each of ``final_refinements`` (spec → refinement steps) in place of its own."""
     net = load_registrar(path)
     variants = {name: net}
     if chain_alphas and net.config.get("init_method") != "dis":
         print(f"--chain-alpha: {name} runs no DIS step, scored as it is")
     elif chain_alphas:
         variants.update({f"{name}, DIS alpha={a:g}": with_dis_alpha(load_registrar(path), a) for a in chain_alphas})
-    if final_alphas and not hasattr(net, "final_refiner"):
-        print(f"--final-alpha: {name} is not a U-RAFT, scored as it is")
-    elif final_alphas:
-        variants.update({f"{name}, final alpha={a:g}": with_final_alpha(load_registrar(path), a) for a in final_alphas})
+    if final_refinements and not hasattr(net, "final_refiners"):
+        print(f"--final-refinement: {name} is not a U-RAFT, scored as it is")
+    elif final_refinements:
+        variants.update({f"{name}, final {spec}": with_final_refinement(load_registrar(path), steps)
+                         for spec, steps in final_refinements.items()})
     return variants
 
 
@@ -125,11 +130,18 @@ def with_dis_alpha(net: Registrar, alpha: float) -> Registrar:
     return net
 
 
-def with_final_alpha(net: Registrar, alpha: float) -> Registrar:
-    """``net`` (a U-RAFT), changed in place: its final variational refinement (added if it had none) at
-    smoothness weight ``alpha``, the other options as recorded or OpenCV's defaults."""
-    options = {**(net.config.get("final_refinement") or {}), "alpha": alpha}
-    net.final_refiner = VariationalRefinementRegistrar(**options)
+def refinement_steps(spec: str) -> list[dict]:
+    """A YAML list of refinement steps (``"[]"``: none; ``"[{alpha: 20, gamma: 0}, {alpha: 12}]"``) → the list."""
+    steps = yaml.safe_load(spec)
+    if not isinstance(steps, list) or not all(isinstance(step, dict) for step in steps):
+        raise ValueError(f"--final-refinement {spec!r}: expected a YAML list of steps, e.g. '[{{alpha: 12}}]'")
+    return steps
+
+
+def with_final_refinement(net: Registrar, steps: list[dict]) -> Registrar:
+    """``net`` (a U-RAFT), changed in place: its final refinement replaced by ``steps``, each a dict of
+    :class:`VariationalRefinementRegistrar` options (the others OpenCV's); the network stays the one trained."""
+    net.final_refiners = torch.nn.ModuleList(VariationalRefinementRegistrar(**step) for step in steps)
     return net
 
 
@@ -168,8 +180,8 @@ def main() -> None:
     parser.add_argument("--checkpoint", nargs="*", default=[], help="trained registrars to score on the same pairs")
     parser.add_argument("--chain-alpha", nargs="*", type=float, default=[], metavar="ALPHA",
                         help="also score each checkpoint (a U-RAFT guiding DIS) with its DIS step at these weights")
-    parser.add_argument("--final-alpha", nargs="*", type=float, default=[], metavar="ALPHA",
-                        help="also score each checkpoint (a U-RAFT) with a final variational refinement at these weights")
+    parser.add_argument("--final-refinement", nargs="*", default=[], metavar="STEPS",
+                        help="also score each checkpoint (a U-RAFT) with these final refinements, YAML lists of steps")
     parser.add_argument("--out", default="outputs/tune_baselines", help="output folder (must not exist)")
     parser.add_argument("--val-forces", nargs="+", type=float, default=[6.0, 10.0, 14.0], metavar="N",
                         help="validation pairs: 2 N against each of these forces")
@@ -182,6 +194,10 @@ def main() -> None:
     missing = [c for c in args.checkpoint if not Path(c).is_file()]
     if missing:
         parser.error(f"--checkpoint {missing[0]}: no such file (expected a U-RAFT checkpoint)")
+    try:
+        final_refinements = {spec: refinement_steps(spec) for spec in args.final_refinement}
+    except ValueError as error:
+        parser.error(str(error))
     torch.set_num_threads(args.threads)
 
     with initialize_config_dir(str(CONFIGS), version_base=None):
@@ -209,7 +225,7 @@ def main() -> None:
         tables.append(f"### {method}\n\nTuned: {label(method, best)}.\n\n" + validation_table(scores))
     for path in args.checkpoint:
         name = f"{Path(path).parents[1].name}/{Path(path).name}" if Path(path).suffix == ".ckpt" else Path(path).stem
-        variants = checkpoint_variants(path, name, args.chain_alpha, args.final_alpha)
+        variants = checkpoint_variants(path, name, args.chain_alpha, final_refinements)
         scores = [(variant, measure(net, val)) for variant, net in variants.items()]
         chosen.update(variants)
         points[name] = [summary(v) for _, v in scores]

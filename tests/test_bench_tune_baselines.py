@@ -76,16 +76,21 @@ def test_chain_alpha_rescores_a_guided_chain_with_other_dis_weights(tune, tiny_d
     assert "| chain, DIS alpha=400 | pairs_2N_10N |" in test and "| chain | pairs_2N_10N |" in test
 
 
-def test_final_alpha_adds_a_final_refinement_to_a_network(tune, tiny_dataset, tmp_path):
+def test_final_refinement_replaces_a_networks_own(tune, tiny_dataset, tmp_path):
     from usflow.models.raft import RAFTRegistrar
 
     torch.manual_seed(0)
-    net = save_registrar(RAFTRegistrar(num_iters=1), tmp_path / "net.pt")
+    net = save_registrar(RAFTRegistrar(num_iters=1, final_refinement=[{"alpha": 5.0}]), tmp_path / "net.pt")
     out = tmp_path / "tuned"
-    tune("--methods", "dis", "--val-forces", "6", "10", "--checkpoint", net, "--final-alpha", "1", "400",
+    tune("--methods", "dis", "--val-forces", "6", "10", "--checkpoint", net,
+         "--final-refinement", "[]", "[{alpha: 400}]", "[{alpha: 20, gamma: 0}, {alpha: 5}]",
          "--out", str(out), f"data.root={tiny_dataset}", TINY_PAIRS)
     section = (out / "validation.md").read_text().split("### net")[1]
     rows = {line.split("|")[1].strip(): float(line.split("|")[2]) for line in section.splitlines() if line.startswith("| net")}
-    assert set(rows) == {"net", "net, final alpha=1", "net, final alpha=400"}
-    assert len(set(rows.values())) == 3  # the refinement ran, at two different weights
-    assert "| net, final alpha=1 | pairs_2N_10N |" in (out / "test.md").read_text()
+    specs = ("[]", "[{alpha: 400}]", "[{alpha: 20, gamma: 0}, {alpha: 5}]")
+    assert set(rows) == {"net", *(f"net, final {spec}" for spec in specs)}
+    assert len(set(rows.values())) == 4  # each refinement reached the flow: four different flows
+    assert "| net, final [] | pairs_2N_10N |" in (out / "test.md").read_text()
+    with pytest.raises(SystemExit):
+        tune("--checkpoint", net, "--final-refinement", "{alpha: 5}", "--out", str(tmp_path / "bad"))
+    assert not (tmp_path / "bad").exists()

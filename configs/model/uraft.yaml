@@ -13,7 +13,8 @@ net:
   guide: null         # a trained U-RAFT checkpoint, frozen: its smoothed flow seeds init_method (experiment=uraft_guided)
   guide_sigma: 8.0    # px, Gaussian smoothing of the guide's flow
   output_sigma: 0.0   # px, Gaussian smoothing of every output flow (and of what the loss scores)
-  final_refinement: null  # e.g. {alpha: 15}: OpenCV variational refinement of the output (not of what the loss scores)
+  final_refinement: null  # steps of OpenCV variational refinement of the output (not of what the loss scores),
+                          # e.g. [{alpha: 20, gamma: 0}, {alpha: 12}]
 loss: ${loss}
 # RAFT's own recipe (AdamW + OneCycle, clip 1); the thesis used SGD lr 1e-4, batch 12, 150 epochs from KITTI
 optimizer:

@@ -139,17 +139,21 @@ def test_final_refinement_changes_the_output_not_the_iterations(tmp_path):
     ref, deformed, _ = _shifted_pair()
     torch.manual_seed(4)
     plain = RAFTRegistrar(num_iters=2).eval()
-    polished = RAFTRegistrar(num_iters=2, final_refinement={"alpha": 15.0}).eval()
+    steps = [{"alpha": 20.0, "gamma": 0.0}, {"alpha": 12.0}]
+    polished = RAFTRegistrar(num_iters=2, final_refinement=steps).eval()
     polished.load_state_dict(plain.state_dict())
-    assert polished.config["final_refinement"] == {"alpha": 15.0}
+    assert polished.config["final_refinement"] == steps
     with torch.no_grad():
         for a, b in zip(plain.iterations(deformed, ref), polished.iterations(deformed, ref)):
             torch.testing.assert_close(a, b)
         last = plain(deformed, ref)
-        expected = VariationalRefinementRegistrar(alpha=15.0)(deformed, ref, flow_init=last)
-        assert not torch.allclose(expected, last)
+        first = VariationalRefinementRegistrar(alpha=20.0, gamma=0.0)(deformed, ref, flow_init=last)
+        expected = VariationalRefinementRegistrar(alpha=12.0)(deformed, ref, flow_init=first)
+        assert not torch.allclose(first, last) and not torch.allclose(expected, first)  # both steps act, in order
         torch.testing.assert_close(polished(deformed, ref), expected)
         rebuilt = load_registrar(save_registrar(polished, tmp_path / "polished.pt"))
         torch.testing.assert_close(rebuilt(deformed, ref), expected)
     with pytest.raises(ValueError, match="iterations"):
-        RAFTRegistrar(final_refinement={"iterations": 0})
+        RAFTRegistrar(final_refinement=[{"iterations": 0}])
+    with pytest.raises(ValueError, match="final_refinement: expected a list"):
+        RAFTRegistrar(final_refinement={"alpha": 12.0})

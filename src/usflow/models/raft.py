@@ -18,9 +18,10 @@ zero finds the large-scale shape of a compression (where tissue under a collapsi
 noisy at the speckle scale; a classical method started there is speckle-precise within that basin;
 the refinement corrects what is left (docs/registration.md).
 
-``final_refinement`` (options of :class:`~usflow.baselines.opencv.VariationalRefinementRegistrar`, e.g.
-``{alpha: 15}``): the network's final flow is refined by OpenCV's variational refinement at full resolution,
-which matches the speckle the network's smooth flow leaves unmatched (higher SSIM at equal EPE,
+``final_refinement``: steps of OpenCV's variational refinement at full resolution applied in order to the
+network's final flow, each a dict of :class:`~usflow.baselines.opencv.VariationalRefinementRegistrar`
+options (e.g. ``[{alpha: 20, gamma: 0, iterations: 10}, {alpha: 12}]``: a brightness-only smoothing step,
+then a step with OpenCV's data terms that matches the speckle the network's smooth flow leaves unmatched;
 docs/registration.md). It is applied by ``forward`` only — the losses score :meth:`iterations` — so it
 changes what the network outputs (validation, test, :func:`usflow.register`), not what it learns.
 
@@ -33,10 +34,12 @@ weights travel in the state dict).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
 import torch
 import torch.nn.functional as F
+from torch import nn
 from torchvision.models.optical_flow import raft_large, raft_small
 from torchvision.models.optical_flow._utils import make_coords_grid, upsample_flow
 
@@ -66,7 +69,7 @@ class RAFTRegistrar(Registrar):
         guide: str | Path | dict | None = None,
         guide_sigma: float = 8.0,
         output_sigma: float = 0.0,
-        final_refinement: dict | None = None,
+        final_refinement: list[dict] | None = None,
     ):
         super().__init__()
         if variant not in VARIANTS:
@@ -86,8 +89,11 @@ class RAFTRegistrar(Registrar):
         self.initialiser = INITIALISERS[init_method](**init_options) if init_method else None
         self.guide = _frozen_guide(guide)
         self.guide_sigma, self.output_sigma = guide_sigma, output_sigma
-        final_refinement = None if final_refinement is None else dict(final_refinement)
-        self.final_refiner = None if final_refinement is None else VariationalRefinementRegistrar(**final_refinement)
+        steps = final_refinement or []
+        if isinstance(steps, (Mapping, str)) or not all(isinstance(step, Mapping) for step in steps):
+            raise ValueError(f"final_refinement: expected a list of refinement steps (dicts), got {final_refinement!r}")
+        final_refinement = [dict(step) for step in steps]
+        self.final_refiners = nn.ModuleList(VariationalRefinementRegistrar(**step) for step in final_refinement)
         # rebuilds it (no weights path; a guide's weights are in the state dict)
         self.config = {
             "variant": variant, "num_iters": num_iters, "min_size": min_size, "init_method": init_method,
@@ -102,9 +108,11 @@ class RAFTRegistrar(Registrar):
             load_raft_weights(self.raft, pretrained, variant)
 
     def forward(self, deformed: torch.Tensor, reference: torch.Tensor, flow_init: torch.Tensor | None = None) -> torch.Tensor:
-        """The last iteration's flow ``(B, 2, H, W)``, through the final refinement if there is one."""
+        """The last iteration's flow ``(B, 2, H, W)``, through the final refinement steps if there are any."""
         flow = self.iterations(deformed, reference, flow_init=flow_init)[-1]
-        return flow if self.final_refiner is None else self.final_refiner(deformed, reference, flow_init=flow)
+        for refiner in self.final_refiners:
+            flow = refiner(deformed, reference, flow_init=flow)
+        return flow
 
     def train(self, mode: bool = True) -> "RAFTRegistrar":
         super().train(mode)
