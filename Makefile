@@ -27,8 +27,8 @@ bench: $(STAMP)
 
 # U-RAFT from nothing (docs/registration.md): U-RAFT `us` from scratch (us); a copy of it fine-tuned to
 # correct DIS started from its smoothed flow (guided); the same once more, guided by that, with DIS at
-# full resolution (guided2); the registration table; the final network exported alone. ~35 min on 2 CPU
-# cores. Never writes into an existing URAFT_DIR.
+# full resolution and a final variational refinement of its output (guided2); the registration table;
+# the final network exported alone. ~35 min on 2 CPU cores. Never writes into an existing URAFT_DIR.
 URAFT_DIR ?= outputs/uraft
 uraft: $(STAMP)
 	@test ! -e $(URAFT_DIR) || { echo "$(URAFT_DIR) exists: move it away or set URAFT_DIR=<new folder>"; exit 1; }
@@ -38,6 +38,7 @@ uraft: $(STAMP)
 		test=false paths.output_dir=$(URAFT_DIR)/guided
 	$(PY) train.py experiment=uraft_guided model.net.guide=$(URAFT_DIR)/guided/checkpoints/best.ckpt \
 		model.net.guide_sigma=8 model.net.init_options.finest_scale=0 model.net.init_options.variational_alpha=80.0 \
+		'model.net.final_refinement=[{alpha:20.0,gamma:0.0,iterations:10},{alpha:12.0}]' \
 		model.name=uraft_us_guided2 test=false paths.output_dir=$(URAFT_DIR)/guided2
 	$(PY) eval.py paths.output_dir=$(URAFT_DIR)/eval "ckpt_path=[$(URAFT_DIR)/us/checkpoints/best.ckpt,\
 		$(URAFT_DIR)/guided/checkpoints/best.ckpt,$(URAFT_DIR)/guided2/checkpoints/best.ckpt]"
