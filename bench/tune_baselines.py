@@ -1,8 +1,9 @@
 """Classical baselines tuned on validation: every setting of a grid scored by end-point error on the val
 split, the best setting of each method then measured on the test pair sets beside its default.
 
-    .venv/bin/python bench/tune_baselines.py [--methods dis farneback demons] [--checkpoint A.ckpt ...]
-        [--chain-alpha A ...] [--final-refinement STEPS ...] [--out DIR] [hydra overrides of eval.py's config, e.g. data.root=DIR]
+    .venv/bin/python bench/tune_baselines.py [--methods [dis farneback demons]] [--checkpoint A.ckpt ...]
+        [--chain-alpha A ...] [--final-refinement STEPS ...] [--out DIR]
+        [hydra overrides of eval.py's config, e.g. data.root=DIR]
 
 Validation pairs: the val split's 2 N → 6, 10 and 14 N pairs, the pairs every U-RAFT choice in
 docs/registration.md was made on; ``--checkpoint`` scores trained registrars on the same pairs (and on the
@@ -103,6 +104,11 @@ def tune(method: str, val: list[dict]) -> tuple[list[tuple[str, dict]], dict]:
     return scores, best
 
 
+def checkpoint_name(path: str) -> str:
+    """A checkpoint's name in the tables: ``<run folder>/<file>`` for a training checkpoint, else the file's stem."""
+    return f"{Path(path).resolve().parents[1].name}/{Path(path).name}" if Path(path).suffix == ".ckpt" else Path(path).stem
+
+
 def checkpoint_variants(
     path: str, name: str, chain_alphas: list[float], final_refinements: dict[str, list[dict]]
 ) -> dict[str, Registrar]:
@@ -176,7 +182,8 @@ def pareto_figure(points: dict[str, list[dict]], truth_ssim: float, path: Path) 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--methods", nargs="+", default=list(GRIDS), choices=list(GRIDS))
+    parser.add_argument("--methods", nargs="*", default=list(GRIDS), choices=list(GRIDS),
+                        help="classical methods to tune (none: score the checkpoints only)")
     parser.add_argument("--checkpoint", nargs="*", default=[], help="trained registrars to score on the same pairs")
     parser.add_argument("--chain-alpha", nargs="*", type=float, default=[], metavar="ALPHA",
                         help="also score each checkpoint (a U-RAFT guiding DIS) with its DIS step at these weights")
@@ -191,6 +198,11 @@ def main() -> None:
     out = Path(args.out)
     if out.exists():
         parser.error(f"--out {out}: exists; move it away or name a new folder")
+    names = [checkpoint_name(c) for c in args.checkpoint]
+    if len(set(names)) < len(names):
+        parser.error(f"--checkpoint: two files share a table name ({', '.join(names)}); export or rename one")
+    if not args.methods and not args.checkpoint:
+        parser.error("nothing to score: name --methods, --checkpoint or both")
     missing = [c for c in args.checkpoint if not Path(c).is_file()]
     if missing:
         parser.error(f"--checkpoint {missing[0]}: no such file (expected a U-RAFT checkpoint)")
@@ -224,7 +236,7 @@ def main() -> None:
         points[method] = [summary(v) for _, v in scores]
         tables.append(f"### {method}\n\nTuned: {label(method, best)}.\n\n" + validation_table(scores))
     for path in args.checkpoint:
-        name = f"{Path(path).parents[1].name}/{Path(path).name}" if Path(path).suffix == ".ckpt" else Path(path).stem
+        name = checkpoint_name(path)
         variants = checkpoint_variants(path, name, args.chain_alpha, final_refinements)
         scores = [(variant, measure(net, val)) for variant, net in variants.items()]
         chosen.update(variants)

@@ -82,7 +82,7 @@ def test_final_refinement_replaces_a_networks_own(tune, tiny_dataset, tmp_path):
     torch.manual_seed(0)
     net = save_registrar(RAFTRegistrar(num_iters=1, final_refinement=[{"alpha": 5.0}]), tmp_path / "net.pt")
     out = tmp_path / "tuned"
-    tune("--methods", "dis", "--val-forces", "6", "10", "--checkpoint", net,
+    tune("--methods", "--val-forces", "6", "10", "--checkpoint", net,  # no classical method: the network only
          "--final-refinement", "[]", "[{alpha: 400}]", "[{alpha: 20, gamma: 0}, {alpha: 5}]",
          "--out", str(out), f"data.root={tiny_dataset}", TINY_PAIRS)
     section = (out / "validation.md").read_text().split("### net")[1]
@@ -90,7 +90,15 @@ def test_final_refinement_replaces_a_networks_own(tune, tiny_dataset, tmp_path):
     specs = ("[]", "[{alpha: 400}]", "[{alpha: 20, gamma: 0}, {alpha: 5}]")
     assert set(rows) == {"net", *(f"net, final {spec}" for spec in specs)}
     assert len(set(rows.values())) == 4  # each refinement reached the flow: four different flows
-    assert "| net, final [] | pairs_2N_10N |" in (out / "test.md").read_text()
+    test = (out / "test.md").read_text()
+    assert "| net, final [] | pairs_2N_10N |" in test and "dis" not in test
     with pytest.raises(SystemExit):
         tune("--checkpoint", net, "--final-refinement", "{alpha: 5}", "--out", str(tmp_path / "bad"))
+    with pytest.raises(SystemExit):
+        tune("--methods", "--out", str(tmp_path / "bad"))  # nothing to score
+    other = tmp_path / "other"
+    other.mkdir()
+    twin = save_registrar(RAFTRegistrar(num_iters=1), other / "net.pt")
+    with pytest.raises(SystemExit):
+        tune("--methods", "--checkpoint", net, twin, "--out", str(tmp_path / "bad"))  # two rows named "net"
     assert not (tmp_path / "bad").exists()
