@@ -97,7 +97,7 @@ def phantom_compression():
 def test_shipped_uraft_registers_a_new_phantom_location(phantom_compression):
     """The network `make uraft` trained (weights/, docs/registration.md) on an unseen anatomy, against the
     exact ground truth: far better than identity, better than DIS (which it runs inside), and its vessel
-    overlap at least DIS's (measured: EPE 1.36 px vs DIS 3.10, IoU 0.969 vs 0.826)."""
+    overlap at least DIS's (measured: EPE 1.29 px vs DIS 3.10, IoU 0.968 vs 0.826)."""
     import torch
 
     from usflow.eval.metrics import vessel_iou

@@ -16,5 +16,6 @@ model:
     guide_sigma: 16.0   # a guided network as the guide (make uraft's third stage) uses 8
     # DIS's variational smoothness weight (preset 20): the lowest validation EPE among 20, 30, 40, 60, 80, 120
     # that keeps validation SSIM at or above plain DIS's (docs/registration.md). finest_scale null: the
-    # preset's half resolution; make uraft's third stage matches at full resolution (0) with weight 80.
+    # preset's half resolution; make uraft's third stage matches at full resolution (0) with weight 80,
+    # and ends with two variational-refinement steps (model.net.final_refinement, Makefile).
     init_options: {variational_alpha: 40.0, finest_scale: null}
