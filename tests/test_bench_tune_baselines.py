@@ -76,7 +76,7 @@ def test_chain_alpha_rescores_a_guided_chain_with_other_dis_weights(tune, tiny_d
     assert "| chain, DIS alpha=400 | pairs_2N_10N |" in test and "| chain | pairs_2N_10N |" in test
 
 
-def test_final_refinement_replaces_a_networks_own(tune, tiny_dataset, tmp_path):
+def test_final_refinement_replaces_a_networks_own(tune, tiny_dataset, tmp_path, capsys):
     from usflow.models.raft import RAFTRegistrar
 
     torch.manual_seed(0)
@@ -92,13 +92,15 @@ def test_final_refinement_replaces_a_networks_own(tune, tiny_dataset, tmp_path):
     assert len(set(rows.values())) == 4  # each refinement reached the flow: four different flows
     test = (out / "test.md").read_text()
     assert "| net, final [] | pairs_2N_10N |" in test and "dis" not in test
-    with pytest.raises(SystemExit):
-        tune("--checkpoint", net, "--final-refinement", "{alpha: 5}", "--out", str(tmp_path / "bad"))
-    with pytest.raises(SystemExit):
-        tune("--methods", "--out", str(tmp_path / "bad"))  # nothing to score
     other = tmp_path / "other"
     other.mkdir()
     twin = save_registrar(RAFTRegistrar(num_iters=1), other / "net.pt")
-    with pytest.raises(SystemExit):
-        tune("--methods", "--checkpoint", net, twin, "--out", str(tmp_path / "bad"))  # two rows named "net"
+    for argv, message in (
+        (("--checkpoint", net, "--final-refinement", "{alpha: 5}"), "expected a YAML list of steps"),
+        (("--methods",), "nothing to score"),
+        (("--methods", "--checkpoint", net, twin), "two files share a table name"),
+    ):
+        with pytest.raises(SystemExit):
+            tune(*argv, "--out", str(tmp_path / "bad"))
+        assert message in capsys.readouterr().err
     assert not (tmp_path / "bad").exists()
