@@ -36,10 +36,10 @@ from torch.utils.data import DataLoader  # noqa: E402
 from tqdm.auto import tqdm  # noqa: E402
 
 from usflow.baselines.base import Registrar  # noqa: E402
-from usflow.baselines.opencv import VariationalRefinementRegistrar  # noqa: E402
 from usflow.data.datasets import ForcePairDataset, PairSpec  # noqa: E402
 from usflow.eval.metrics import registration_metrics  # noqa: E402
 from usflow.eval.tables import summarise, write_tables  # noqa: E402
+from usflow.models.raft import RAFTRegistrar, final_refiners  # noqa: E402
 from usflow.registration import CLASSICAL, load_registrar  # noqa: E402
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -120,7 +120,7 @@ def checkpoint_variants(
         print(f"--chain-alpha: {name} runs no DIS step, scored as it is")
     elif chain_alphas:
         variants.update({f"{name}, DIS alpha={a:g}": with_dis_alpha(load_registrar(path), a) for a in chain_alphas})
-    if final_refinements and not hasattr(net, "final_refiners"):
+    if final_refinements and not isinstance(net, RAFTRegistrar):
         print(f"--final-refinement: {name} is not a U-RAFT, scored as it is")
     elif final_refinements:
         variants.update({f"{name}, final {spec}": with_final_refinement(load_registrar(path), steps)
@@ -137,17 +137,19 @@ def with_dis_alpha(net: Registrar, alpha: float) -> Registrar:
 
 
 def refinement_steps(spec: str) -> list[dict]:
-    """A YAML list of refinement steps (``"[]"``: none; ``"[{alpha: 20, gamma: 0}, {alpha: 12}]"``) → the list."""
+    """A YAML list of refinement steps (``"[]"``: none; ``"[{alpha: 20, gamma: 0}, {alpha: 12}]"``) → the list,
+    checked as ``model.net.final_refinement`` is."""
     steps = yaml.safe_load(spec)
-    if not isinstance(steps, list) or not all(isinstance(step, dict) for step in steps):
-        raise ValueError(f"--final-refinement {spec!r}: expected a YAML list of steps, e.g. '[{{alpha: 12}}]'")
+    try:
+        final_refiners(steps)
+    except (ValueError, TypeError) as error:
+        raise ValueError(f"--final-refinement {spec!r}: expected a YAML list of steps, e.g. '[{{alpha: 12}}]' ({error})")
     return steps
 
 
-def with_final_refinement(net: Registrar, steps: list[dict]) -> Registrar:
-    """``net`` (a U-RAFT), changed in place: its final refinement replaced by ``steps``, each a dict of
-    :class:`VariationalRefinementRegistrar` options (the others OpenCV's); the network stays the one trained."""
-    net.final_refiners = torch.nn.ModuleList(VariationalRefinementRegistrar(**step) for step in steps)
+def with_final_refinement(net: RAFTRegistrar, steps: list[dict]) -> RAFTRegistrar:
+    """``net``, changed in place: its final refinement replaced by ``steps``; the network stays the one trained."""
+    net.set_final_refinement(steps)
     return net
 
 

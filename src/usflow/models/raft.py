@@ -89,23 +89,24 @@ class RAFTRegistrar(Registrar):
         self.initialiser = INITIALISERS[init_method](**init_options) if init_method else None
         self.guide = _frozen_guide(guide)
         self.guide_sigma, self.output_sigma = guide_sigma, output_sigma
-        steps = final_refinement or []
-        if isinstance(steps, (Mapping, str)) or not all(isinstance(step, Mapping) for step in steps):
-            raise ValueError(f"final_refinement: expected a list of refinement steps (dicts), got {final_refinement!r}")
-        final_refinement = [dict(step) for step in steps]
-        self.final_refiners = nn.ModuleList(VariationalRefinementRegistrar(**step) for step in final_refinement)
         # rebuilds it (no weights path; a guide's weights are in the state dict)
         self.config = {
             "variant": variant, "num_iters": num_iters, "min_size": min_size, "init_method": init_method,
             "init_options": init_options, "guide": None if self.guide is None else self.guide.config, "guide_sigma": guide_sigma,
-            "output_sigma": output_sigma, "final_refinement": final_refinement,
+            "output_sigma": output_sigma, "final_refinement": None,  # set below
         }
+        self.set_final_refinement(final_refinement)
         self.raft = VARIANTS[variant](weights=None, progress=False)
         # Near-black ultrasound regions (lumens, shadows, masked images) drive activations subnormal,
         # which makes RAFT ~50x slower on CPUs; flushing them to zero changes no result that matters.
         torch.set_flush_denormal(True)
         if pretrained:
             load_raft_weights(self.raft, pretrained, variant)
+
+    def set_final_refinement(self, steps: list[dict] | None) -> None:
+        """Replace the final refinement by ``steps`` (see the module docstring), recorded in :attr:`config`."""
+        self.final_refiners = final_refiners(steps)
+        self.config["final_refinement"] = [dict(step) for step in steps or []]
 
     def forward(self, deformed: torch.Tensor, reference: torch.Tensor, flow_init: torch.Tensor | None = None) -> torch.Tensor:
         """The last iteration's flow ``(B, 2, H, W)``, through the final refinement steps if there are any."""
@@ -184,6 +185,14 @@ class RAFTRegistrar(Registrar):
             change = upsample_flow(flow=coords1 - coords_start, up_mask=up_mask)
             flows.append(change if flow_init is None else flow_init + change)
         return flows
+
+
+def final_refiners(steps: list[dict] | None) -> nn.ModuleList:
+    """The refinement steps, each a dict of :class:`VariationalRefinementRegistrar` options, built in order;
+    anything but a list of dicts, or an option out of range, is a clear error."""
+    if isinstance(steps, (Mapping, str)) or not all(isinstance(step, Mapping) for step in steps or []):
+        raise ValueError(f"final_refinement: expected a list of refinement steps (dicts), got {steps!r}")
+    return nn.ModuleList(VariationalRefinementRegistrar(**step) for step in steps or [])
 
 
 def _frozen_guide(guide: str | Path | dict | None) -> RAFTRegistrar | None:
