@@ -3,11 +3,14 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+INSTALL_GIB := 7
 
 .PHONY: demo test install bench uraft clean-venv
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	@$(PY) -c 'import torch' 2>/dev/null || $(PY) -c "import shutil, sys; free = shutil.disk_usage('$(VENV)').free / 2**30; \
+		sys.exit(0 if free >= $(INSTALL_GIB) else f'make: {free:.1f} GiB free on the disk holding $(VENV); installing torch there needs about $(INSTALL_GIB) GiB')"
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet torch==2.14.1 torchvision==0.29.1
 	$(PY) -m pip install --quiet -e '.[dev]'
