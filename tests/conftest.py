@@ -10,6 +10,7 @@ from scipy.ndimage import gaussian_filter
 
 from usflow.data.format import DatasetInfo, write_dataset_info, write_sequence
 from usflow.flow import warp
+from usflow.registration import registrar_record
 
 TINY_SIZE = 64
 TINY_FORCES = [2.0, 4.0, 6.0, 8.0, 10.0, 12.0]
@@ -17,14 +18,8 @@ TINY_FORCES = [2.0, 4.0, 6.0, 8.0, 10.0, 12.0]
 
 def save_registrar(net: torch.nn.Module, path) -> str:
     """A registrar ``net`` (with its ``config``) as a usflow weights file (what ``export_weights`` writes)."""
-    cls = type(net)
-    torch.save(
-        {
-            "registrar": {"target": f"{cls.__module__}.{cls.__qualname__}", "kwargs": net.config},
-            "state_dict": {f"net.{k}": v for k, v in net.state_dict().items()},
-        },
-        path,
-    )
+    state_dict = {f"net.{k}": v for k, v in net.state_dict().items()}
+    torch.save({"registrar": registrar_record(net), "state_dict": state_dict}, path)
     return str(path)
 
 

@@ -128,6 +128,12 @@ def export_weights(checkpoint: str | Path, out_path: str | Path) -> Path:
     return out_path
 
 
+def registrar_record(net: Registrar) -> dict:
+    """How to rebuild ``net`` (its class and its ``config``), as checkpoints record it for :func:`load_registrar`."""
+    cls = type(net)
+    return {"target": f"{cls.__module__}.{cls.__qualname__}", "kwargs": getattr(net, "config", {})}
+
+
 def load_registrar(checkpoint: str | Path, *, num_iters: int | None = None) -> Registrar:
     """The network of a training checkpoint, rebuilt from what the checkpoint records, in eval mode.
 

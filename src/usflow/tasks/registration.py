@@ -20,6 +20,7 @@ from torch import nn
 
 from usflow.baselines.base import Registrar
 from usflow.eval.metrics import registration_metrics
+from usflow.registration import registrar_record
 
 
 class RegistrationTask(L.LightningModule):
@@ -49,8 +50,7 @@ class RegistrationTask(L.LightningModule):
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
         """Record how to rebuild the network, so :func:`usflow.register` can load it without the config."""
-        cls = type(self.net)
-        checkpoint["registrar"] = {"target": f"{cls.__module__}.{cls.__qualname__}", "kwargs": getattr(self.net, "config", {})}
+        checkpoint["registrar"] = registrar_record(self.net)
 
     # ---------------------------------------------------------------------------------- training
 
