@@ -50,6 +50,11 @@ class PairwiseRegistrar(Registrar):
 class IdentityRegistrar(Registrar):
     """Zero flow: the "no registration" row of every table."""
 
+    @property
+    def config(self) -> dict:
+        """Constructor arguments (none): what a pipeline or checkpoint records to rebuild it."""
+        return {}
+
     def forward(self, deformed: torch.Tensor, reference: torch.Tensor) -> torch.Tensor:
         check_pair_batch(deformed, reference)
         b, _, h, w = deformed.shape

@@ -28,6 +28,7 @@ class DemonsRegistrar(PairwiseRegistrar):
         if iterations < 1 or levels < 1:
             raise ValueError(f"iterations and levels: expected >= 1, got {iterations} and {levels}")
         self.variant, self.iterations, self.smoothing_sigma, self.levels = variant, iterations, smoothing_sigma, levels
+        self.config = dict(variant=variant, iterations=iterations, smoothing_sigma=smoothing_sigma, levels=levels)
 
     def register_pair(self, deformed: np.ndarray, reference: np.ndarray, flow_init: np.ndarray | None = None) -> np.ndarray:
         fixed = sitk.GetImageFromArray(deformed.astype(np.float32) / 255.0)

@@ -36,6 +36,8 @@ class FarnebackRegistrar(PairwiseRegistrar):
             raise ValueError(f"pyr_scale: expected a value in (0, 1), got {pyr_scale}")
         if poly_n not in (5, 7):
             raise ValueError(f"poly_n: OpenCV supports 5 or 7, got {poly_n}")
+        self.config = dict(pyr_scale=pyr_scale, levels=levels, winsize=winsize, iterations=iterations, poly_n=poly_n,
+                           poly_sigma=poly_sigma)
         self.params = dict(
             pyr_scale=pyr_scale, levels=levels, winsize=winsize, iterations=iterations, poly_n=poly_n,
             poly_sigma=poly_sigma, flags=0,
@@ -76,6 +78,8 @@ class DISRegistrar(PairwiseRegistrar):
         if variational_iterations is not None and variational_iterations < 0:
             raise ValueError(f"variational_iterations: expected >= 0, got {variational_iterations}")
         self.preset = preset
+        self.config = dict(preset=preset, finest_scale=finest_scale, variational_alpha=variational_alpha,
+                           variational_iterations=variational_iterations)
         self._dis = cv2.DISOpticalFlow_create(_DIS_PRESETS[preset])
         if finest_scale is not None:
             self._dis.setFinestScale(int(finest_scale))
@@ -104,6 +108,7 @@ class VariationalRefinementRegistrar(PairwiseRegistrar):
             raise ValueError(f"alpha, delta, gamma: expected weights >= 0, got {alpha}, {delta}, {gamma}")
         if iterations < 1:
             raise ValueError(f"iterations: expected >= 1, got {iterations}")
+        self.config = dict(alpha=alpha, delta=delta, gamma=gamma, iterations=iterations)
         self._refinement = cv2.VariationalRefinement_create()
         self._refinement.setAlpha(float(alpha))
         self._refinement.setDelta(float(delta))

@@ -7,8 +7,8 @@ frames with masks and ground-truth flow (:mod:`~usflow.sim.scene`) and the thesi
 (:mod:`~usflow.sim.sequences`). See ``docs/simulator.md``.
 """
 
-from usflow.sim.config import PhantomConfig
+from usflow.sim.config import SIMULATOR_VERSION, PhantomConfig
 from usflow.sim.scene import PhantomScene, SimFrame
 from usflow.sim.sequences import SimSequence, simulate_palpation, simulate_scanning
 
-__all__ = ["PhantomConfig", "PhantomScene", "SimFrame", "SimSequence", "simulate_palpation", "simulate_scanning"]
+__all__ = ["SIMULATOR_VERSION", "PhantomConfig", "PhantomScene", "SimFrame", "SimSequence", "simulate_palpation", "simulate_scanning"]

@@ -11,7 +11,13 @@ import math
 from dataclasses import dataclass, fields
 from numbers import Integral
 
-__all__ = ["Echo", "Elastic", "VesselMechanics", "PhantomConfig"]
+__all__ = ["SIMULATOR_VERSION", "Echo", "Elastic", "VesselMechanics", "PhantomConfig"]
+
+# Bumped whenever a change alters what the simulator renders for the same seed and config. Datasets record
+# it (``dataset.json``) and the default dataset's folder name carries it, so frames of different simulator
+# versions are never mixed. 1: fixed tissue and probe per seed, 2-D scatterers; 2: per-location anatomy,
+# mechanics and probe placement, elevational scatterer slab, speckle calibrated to clinical frames.
+SIMULATOR_VERSION = 2
 
 
 @dataclass(frozen=True)
