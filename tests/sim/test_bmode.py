@@ -24,10 +24,10 @@ def _homogeneous_envelope(scatterers_per_cell: float, seed: int = 0) -> np.ndarr
 
 
 def test_psf_matches_the_scanner():
-    assert FWHM * axial_sigma_mm(CONFIG) == pytest.approx(0.25, abs=0.01)  # axial resolution 0.2-0.4 mm
+    assert FWHM * axial_sigma_mm(CONFIG) == pytest.approx(0.38, abs=0.01)  # axial resolution 0.2-0.4 mm
     lateral = FWHM * lateral_sigma_mm(np.array([0.0, 20.0, 40.0]), CONFIG)
-    assert lateral[1] == pytest.approx(0.5) and lateral[0] == pytest.approx(lateral[2])
-    assert 0.8 < lateral[0] < 1.0  # narrowest at the focus, ~1 mm at the edges of the depth range
+    assert lateral[1] == pytest.approx(0.7) and lateral[0] == pytest.approx(lateral[2])
+    assert 0.8 < lateral[0] < 0.9  # narrowest at the focus, 20 % wider at the edges of the depth range
 
 
 def test_muscle_speckle_is_fully_developed():
@@ -48,8 +48,8 @@ def test_tgc_compensates_most_of_the_attenuation():
         return (imager.bmode(iq, labels, silent)[1] ** 2).mean(axis=1)
 
     muscle = intensity_by_depth(TissueType.MUSCLE)
-    # muscle 0.55 dB/cm/MHz, TGC for 0.5: -0.05 * 7.5 * 2 * 4 cm = -3 dB at the bottom
-    assert muscle[-1] / muscle[0] == pytest.approx(10 ** (-0.3), rel=0.05)
+    # muscle 0.55 dB/cm/MHz, TGC for 0.5: -0.05 * 5 * 2 * 4 cm = -2 dB at the bottom
+    assert muscle[-1] / muscle[0] == pytest.approx(10 ** (-0.2), rel=0.05)
     blood = intensity_by_depth(TissueType.VEIN)
     assert blood[-1] > 2.0 * muscle[-1]  # posterior enhancement below a fluid-filled band
     bone = intensity_by_depth(TissueType.BONE)
@@ -80,8 +80,8 @@ def test_lumens_are_dark_and_walls_bright(bone_scene):
     labels = _labels(bone_scene, 2.0)
     image = frame.image.astype(float)
     muscle = image[labels == TissueType.MUSCLE].mean()
-    assert image[frame.mask == 1].mean() < 0.25 * muscle
-    assert image[frame.mask == 2].mean() < 0.25 * muscle
+    assert image[frame.mask == 1].mean() < 0.3 * muscle
+    assert image[frame.mask == 2].mean() < 0.3 * muscle
     assert image[labels == TissueType.WALL].mean() > 1.3 * muscle
 
 

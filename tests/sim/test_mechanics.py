@@ -23,17 +23,29 @@ def _det_on_grid(fx, fy, step):
 
 
 def test_probe_pressure_matches_notes():
-    assert probe_pressure_kpa(22.0, CONFIG) == pytest.approx(55.0)
+    assert probe_pressure_kpa(22.0, 40.0, 10.0) == pytest.approx(55.0)
 
 
 def test_stress_is_largest_under_the_probe_and_decays_with_depth():
     depth = np.array([0.5, 5.0, 10.0, 20.0, 40.0])
-    centre = boussinesq_influence(np.zeros_like(depth), depth, CONFIG)
+    centre = boussinesq_influence(np.zeros_like(depth), depth, 40.0, 10.0)
     assert centre[0] == pytest.approx(1.0, abs=1e-3)
     assert np.all(np.diff(centre) < 0)
-    assert boussinesq_influence(20.0, 0.5, CONFIG) == pytest.approx(0.5, abs=0.01)  # probe edge
-    assert boussinesq_influence(30.0, 5.0, CONFIG) < 0.05  # beside the probe
-    assert boussinesq_influence(-7.0, 12.0, CONFIG) == pytest.approx(boussinesq_influence(7.0, 12.0, CONFIG))
+    assert boussinesq_influence(20.0, 0.5, 40.0, 10.0) == pytest.approx(0.5, abs=0.01)  # probe edge
+    assert boussinesq_influence(30.0, 5.0, 40.0, 10.0) < 0.05  # beside the probe
+    assert boussinesq_influence(-7.0, 12.0, 40.0, 10.0) == pytest.approx(boussinesq_influence(7.0, 12.0, 40.0, 10.0))
+
+
+def test_a_tilted_probe_loads_its_heel_more():
+    """Heel-toe pressure ``p̄ (1 + g ξ / (w/2))``: the same total load, more of it under the +ξ edge."""
+    xi = np.linspace(-18.0, 18.0, 7)
+    uniform = boussinesq_influence(xi, 1.0, 40.0, 10.0)
+    tilted = boussinesq_influence(xi, 1.0, 40.0, 10.0, heel_toe=0.4)
+    assert tilted[-1] > 1.25 * uniform[-1] and tilted[0] < 0.75 * uniform[0]
+    assert tilted[3] == pytest.approx(uniform[3], abs=0.03)  # the mean pressure acts at the centre
+    wide = np.linspace(-200.0, 200.0, 4001)
+    load = [np.trapezoid(boussinesq_influence(wide, 15.0, 40.0, 10.0, heel_toe=g), wide) for g in (0.0, 0.4)]
+    assert load[1] == pytest.approx(load[0], rel=1e-3)  # equilibrium: the load at depth is the same
 
 
 def test_tissue_strain_stiffens():
@@ -48,10 +60,12 @@ def test_tissue_strain_stiffens():
     assert fung_strain(sigma, law.modulus_kpa, law.stiffening) == pytest.approx(0.3)
 
 
-def test_tube_law_collapses_veins_not_arteries():
-    assert tube_law_area(1.0, CONFIG.vein) == 1.0  # below venous pressure: open
-    assert tube_law_area(20.0, CONFIG.vein) < 0.25
-    assert tube_law_area(25.0, CONFIG.artery) > 0.85  # ~ the stress at an artery 12 mm deep at 22 N
+def test_tube_law_collapses_veins_not_arteries(scenes):
+    for scene in scenes:
+        vein, artery = scene.location.vein, scene.location.artery
+        assert tube_law_area(0.5, vein) == 1.0  # below venous pressure: open
+        assert tube_law_area(20.0, vein) < 0.25
+        assert tube_law_area(25.0, artery) > 0.8  # ~ the stress at an artery 12 mm deep at 22 N
 
 
 def test_compression_is_strongest_near_the_probe(scenes):
@@ -118,15 +132,17 @@ def test_lumen_areas_follow_the_tube_law(scenes):
     compression together) has the tube-law area: compare with the lumen seen on the pixel grid."""
     centres = (np.arange(CONFIG.image_size) + 0.5) * CONFIG.pixel_spacing_mm
     px, py = (a.ravel() for a in np.meshgrid(centres - CONFIG.field_of_view_mm / 2, centres))
+    n = CONFIG.image_size
     checked = 0
     for scene in scenes:
         poses = [scene.deformation(force) for force in (2.0, 22.0)]
         body = [phi.inverse(px, py) for phi in poses]
         for k, v in enumerate(scene.anatomy.vessels):
-            if abs(v.x_mm) + v.a_mm > 17.0 or v.y_mm + v.b_mm > 30.0:
+            lumens = [((((bx - v.x_mm) / v.a_mm) ** 2 + ((by - v.y_mm) / v.b_mm) ** 2) <= 1).reshape(n, n) for bx, by in body]
+            if any(lumen[[0, -1]].any() or lumen[:, [0, -1]].any() or not lumen.any() for lumen in lumens):
                 continue  # (partly) outside the image at some force
-            areas = [((((bx - v.x_mm) / v.a_mm) ** 2 + ((by - v.y_mm) / v.b_mm) ** 2) <= 1).sum() for bx, by in body]
+            areas = [lumen.sum() for lumen in lumens]
             predicted = poses[1].lumen_area_ratio[k] / poses[0].lumen_area_ratio[k]
             assert areas[1] / areas[0] == pytest.approx(predicted, rel=0.05)
             checked += 1
-    assert checked >= 5  # vessels fully in view in these three locations
+    assert checked >= 3  # vessels fully in view in these three locations

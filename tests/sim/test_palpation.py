@@ -86,8 +86,13 @@ def test_displacement_grows_sublinearly_with_force(seq):
     assert mean_disp[12.0] < mean_disp[22.0] < 1.8 * mean_disp[12.0]  # ΔF doubles, displacement does not
 
 
-def test_tissue_moves_toward_probe_and_bulges_sideways(seq):
-    flow = seq.frames[-1].flow
+@pytest.fixture(scope="module")
+def untilted():
+    return simulate_palpation(3, PhantomConfig(tilt_deg=(0.0, 0.0)), n_frames=3)
+
+
+def test_tissue_moves_toward_probe_and_bulges_sideways(untilted):
+    flow = untilted.frames[-1].flow
     # tissue seen at depth came from deeper in the reference (it moved up, toward the probe),
     # more so the deeper it is
     dy_by_row = flow[..., 1].mean(axis=1)
@@ -101,7 +106,20 @@ def test_gt_flow_never_folds(seq):
         assert jacobian_determinant(frame.flow).min() > 0.0
 
 
-def test_tissue_from_below_points_outside_the_reference(seq):
-    inside = seq.frames[-1].inside_reference
+def test_a_tilted_probe_drags_the_tissue_sideways():
+    """A tilted probe's tangential traction (friction-limited) shears the tissue: the lateral ground truth
+    grows with depth and its sign follows the tilt."""
+    lateral = {}
+    for tilt in (-8.0, 8.0):
+        config = PhantomConfig(tilt_deg=(tilt, tilt), friction=(0.3, 0.3))
+        flow = simulate_palpation(3, config, n_frames=3).frames[-1].flow
+        lateral[tilt] = flow[..., 0].mean(axis=1)  # (H,) mean dx per row
+    for tilt, sign in ((-8.0, -1.0), (8.0, 1.0)):
+        assert sign * (lateral[tilt][200] - lateral[tilt][20]) > 3.0  # px, deep tissue lags behind the skin
+    assert lateral[8.0][150] - lateral[-8.0][150] > 5.0
+
+
+def test_tissue_from_below_points_outside_the_reference(untilted):
+    inside = untilted.frames[-1].inside_reference
     assert inside[:100].all()
     assert not inside[-5:].any()  # pushed up from below the reference image

@@ -58,7 +58,7 @@ def scan():
 def test_scanning_layout(scan):
     xs = np.array([f.probe_x_mm for f in scan.frames])
     assert scan.kind == "scanning" and np.allclose(np.diff(xs), 0.5)
-    assert xs.mean() == pytest.approx(0.0) and all(f.force_n == 8.0 for f in scan.frames)
+    assert xs.mean() == pytest.approx(PhantomScene(7).location.palpation_x_mm) and all(f.force_n == 8.0 for f in scan.frames)
     assert np.all(scan.frames[0].flow == 0)
 
 

@@ -174,16 +174,17 @@ def _smooth_profile(rng: np.random.Generator, x: np.ndarray, mean: float, amplit
     return out
 
 
-def generate_anatomy(seed: int, config: PhantomConfig) -> Anatomy:
-    """Random anatomy of location ``seed`` (same seed and config → identical anatomy)."""
+def generate_anatomy(seed: int, config: PhantomConfig, centre_x_mm: float = 0.0) -> Anatomy:
+    """Random anatomy of location ``seed`` (same seed and config → identical anatomy), its femoral pair and
+    femur placed around ``centre_x_mm`` (where the probe palpates the location)."""
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x0A7A]))
     half = _anatomy_half_width_mm(config)
     x = np.arange(-half, half + _PROFILE_STEP_MM / 2, _PROFILE_STEP_MM)
     skin = np.maximum(_smooth_profile(rng, x, rng.uniform(*config.skin_thickness_mm), 0.25), 0.8)
     fat = skin + np.maximum(_smooth_profile(rng, x, rng.uniform(*config.fat_thickness_mm), rng.uniform(0.5, 1.5)), 1.5)
-    vessels = _femoral_pair(rng, config, x, fat)
+    vessels = _femoral_pair(rng, config, x, fat, centre_x_mm)
     vessels += _optional_vessels(rng, config, x, skin, fat, vessels)
-    bone = _bone(rng, config, vessels)
+    bone = _bone(rng, config, vessels, centre_x_mm)
     deepest = max(v.y_mm + v.b_mm + v.wall_mm for v in vessels[:2])
     deep_fascia = None
     if rng.random() < 0.6 and deepest + 3.0 < config.field_of_view_mm - 2.0:
@@ -197,8 +198,8 @@ def _min_centre_depth(config: PhantomConfig, b_mm: float) -> float:
     return config.collapse_support * b_mm + 1.0
 
 
-def _femoral_pair(rng, config: PhantomConfig, x, fat) -> list[Vessel]:
-    """Femoral vein and artery side by side, the pair centred within ±4 mm of X = 0 (in view at probe_x 0)."""
+def _femoral_pair(rng, config: PhantomConfig, x, fat, centre_x_mm: float) -> list[Vessel]:
+    """Femoral vein and artery side by side, the pair's midpoint ``vessel_offset_mm`` beside ``centre_x_mm``."""
     lo_depth, hi_depth = config.vessel_depth_mm
     rv = rng.uniform(*config.vein_diameter_mm) / 2
     a, b, wall = rv / np.sqrt(rng.uniform(0.8, 1.0)), rv * np.sqrt(rng.uniform(0.8, 1.0)), rng.uniform(0.4, 0.6)
@@ -206,7 +207,7 @@ def _femoral_pair(rng, config: PhantomConfig, x, fat) -> list[Vessel]:
     aa, ba, wall_a = ra / np.sqrt(rng.uniform(0.92, 1.0)), ra * np.sqrt(rng.uniform(0.92, 1.0)), rng.uniform(0.9, 1.2)
     side = rng.choice([-1.0, 1.0])
     spacing = a + wall + rng.uniform(1.5, 5.0) + aa + wall_a
-    middle = rng.uniform(-4.0, 4.0)
+    middle = centre_x_mm + rng.uniform(*config.vessel_offset_mm)
     vx, ax = middle - side * spacing / 2, middle + side * spacing / 2
 
     def depth_floor(cx, semi_b, w):
@@ -251,12 +252,12 @@ def _optional_vessels(rng, config: PhantomConfig, x, skin, fat, existing: list[V
     return out
 
 
-def _bone(rng, config: PhantomConfig, vessels: list[Vessel]) -> Bone | None:
+def _bone(rng, config: PhantomConfig, vessels: list[Vessel], centre_x_mm: float) -> Bone | None:
     if rng.random() >= config.bone_probability:
         return None
     for _ in range(30):
         radius = rng.uniform(10.0, 15.0)
-        bone = Bone(rng.uniform(-25.0, 25.0), rng.uniform(30.0, 38.0) + radius, radius)
+        bone = Bone(centre_x_mm + rng.uniform(-25.0, 25.0), rng.uniform(30.0, 38.0) + radius, radius)
         if all(np.hypot(bone.x_mm - v.x_mm, bone.y_mm - v.y_mm) >= radius + v.outer_radius_mm + 3.0 for v in vessels):
             return bone
     return None

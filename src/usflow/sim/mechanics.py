@@ -4,16 +4,22 @@ the smooth compression map ``G`` (with its exact inverse).
 Coordinates: ``xi`` lateral body position relative to the probe centre (mm), ``Y`` undeformed depth (mm);
 ``G`` maps them to the probe frame ``(x, y)`` (mm, ``y`` = depth below the probe face).
 
-Model (plane of the image, probe pressure ``p = F / (width · elevation)``):
+Model (plane of the image, mean probe pressure ``p̄ = F / (width · elevation)``; the mechanical values are
+those of the location, :class:`~usflow.sim.location.Location`):
 
-1. Vertical stress ``σ(xi, Y) = p · I(xi, Y)`` of a uniformly loaded rectangle on an elastic half-space
-   (Boussinesq, integrated by Holl / Newmark), evaluated in the imaging plane (elevation centre).
+1. Vertical stress ``σ(xi, Y) = p̄ · I(xi, Y)`` of a loaded rectangle on an elastic half-space (Boussinesq,
+   integrated by Holl / Newmark), evaluated in the imaging plane (elevation centre). A tilted probe loads its
+   heel more than its toe: the pressure varies linearly across the face, superposed from strips.
 2. Local compressive strain from the exponential (Fung) law of the tissue at that point,
    ``ε = ln(1 + β σ / E0) / β`` — strain-stiffening, so displacement grows sublinearly with force.
    Bone is rigid (ε = 0). ε is smoothed over ``strain_smoothing_mm`` (bonded layers, no slip).
 3. Probe-frame displacement: the skin stays on the probe face and tissue moves toward it,
    ``u_y(xi, Y) = −∫_0^Y ε dY'``; the squeezed volume bulges sideways (near-incompressible),
    ``u_x(xi, Y) = ν_lat ∫_0^xi ε dxi'`` (the remaining share leaves the plane in elevation).
+4. A tilted probe also pushes the skin sideways, with a tangential traction ``q = r · σ`` (``r = tan(tilt)``
+   while the skin sticks, the friction coefficient once it slides). The shear strain follows the same
+   stiffening law with the shear modulus ``E0 / 3`` (incompressible), ``γ = sign(q) ln(1 + β|q|/G0) / β``, and
+   the deeper tissue lags behind the skin by ``∫_0^Y γ dY'`` (added to ``u_x``).
 
 ``G`` is stored as two monotone maps, ``G = H ∘ K``: ``K`` moves points vertically
 (``y = Y + u_y(xi, Y)``) and ``H`` laterally (``x = xi + ũ_x(xi, y)``, ``ũ_x`` tabulated at the compressed
@@ -33,6 +39,7 @@ from scipy.ndimage import gaussian_filter
 
 from usflow.sim.anatomy import Anatomy
 from usflow.sim.config import PhantomConfig, VesselMechanics
+from usflow.sim.location import Location
 from usflow.sim.tissue import TissueType
 
 __all__ = [
@@ -49,20 +56,26 @@ _GRID_SPACING_MM = 0.5  # node spacing of the compression map
 _GRID_LATERAL_MARGIN_MM = 12.0  # beyond the probe edges
 
 
-def probe_pressure_kpa(force_n: float, config: PhantomConfig) -> float:
-    """Mean contact pressure (kPa) of force ``force_n`` (N) on the probe face (22 N → 55 kPa by default)."""
-    return 1e3 * force_n / (config.probe_width_mm * config.probe_elevation_mm)
+_HEEL_TOE_STRIPS = 8  # strips of constant pressure that make up a linearly varying contact pressure
 
 
-def boussinesq_influence(xi_mm: np.ndarray, depth_mm: np.ndarray, config: PhantomConfig) -> np.ndarray:
-    """``σ_zz / p`` below a uniformly loaded probe face, in the imaging plane; any equal shapes, mm.
+def probe_pressure_kpa(force_n: float, width_mm: float, elevation_mm: float) -> float:
+    """Mean contact pressure (kPa) of force ``force_n`` (N) on a ``width_mm × elevation_mm`` face
+    (22 N on 40 × 10 mm → 55 kPa)."""
+    return 1e3 * force_n / (width_mm * elevation_mm)
 
-    Holl's closed form for the corner of a loaded ``L × B`` rectangle on a half-space,
-    ``(1/2π)[atan(LB / zR3) + LBz/R3 (1/R1² + 1/R2²)]``, superposed over the four quarter-rectangles
-    around the point (signed lengths handle points outside the face). 1 under the face at the surface.
+
+def boussinesq_influence(xi_mm: np.ndarray, depth_mm: np.ndarray, width_mm: float, elevation_mm: float,
+                         heel_toe: float = 0.0) -> np.ndarray:
+    """``σ_zz / p̄`` below the probe face, in the imaging plane; ``xi_mm``, ``depth_mm`` any equal shapes, mm.
+
+    The pressure is ``p̄ (1 + heel_toe · ξ / (w/2))`` across the face (uniform for ``heel_toe = 0``), made of
+    strips of constant pressure. Each strip ``[a, b] × [−e/2, e/2]`` is a difference of Holl's closed forms for
+    the corner of a loaded ``L × B`` rectangle on a half-space, ``(1/2π)[atan(LB / zR3) + LBz/R3 (1/R1² + 1/R2²)]``
+    (signed lengths handle points outside the face). 1 under a uniform face at the surface.
     """
     z = np.maximum(np.asarray(depth_mm, dtype=np.float64), 1e-6)
-    half_w, half_e = config.probe_width_mm / 2, config.probe_elevation_mm / 2
+    half_w, half_e = width_mm / 2, elevation_mm / 2
 
     def corner(length):
         r1 = np.sqrt(length**2 + z**2)
@@ -72,7 +85,14 @@ def boussinesq_influence(xi_mm: np.ndarray, depth_mm: np.ndarray, config: Phanto
         return (np.arctan(lb / (z * r3)) + lb * z / r3 * (1 / r1**2 + 1 / r2**2)) / (2 * np.pi)
 
     xi = np.asarray(xi_mm, dtype=np.float64)
-    return 2.0 * (corner(half_w - xi) + corner(half_w + xi))
+    if heel_toe == 0.0:
+        return 2.0 * (corner(half_w - xi) + corner(half_w + xi))
+    edges = np.linspace(-half_w, half_w, _HEEL_TOE_STRIPS + 1)
+    total = np.zeros(np.broadcast_shapes(xi.shape, z.shape))
+    for a, b in zip(edges[:-1], edges[1:]):
+        relative_pressure = 1.0 + heel_toe * (a + b) / (2.0 * half_w)
+        total += relative_pressure * 2.0 * (corner(b - xi) - corner(a - xi))
+    return total
 
 
 def fung_strain(stress_kpa, modulus_kpa, stiffening):
@@ -81,12 +101,12 @@ def fung_strain(stress_kpa, modulus_kpa, stiffening):
     return np.log1p(stiffening * np.asarray(stress_kpa) / modulus_kpa) / stiffening
 
 
-def _elastic_tables(config: PhantomConfig) -> tuple[np.ndarray, np.ndarray]:
+def _elastic_tables(location: Location) -> tuple[np.ndarray, np.ndarray]:
     """``E0`` (kPa) and ``β`` per :class:`TissueType`. Vessels, walls and fascia follow the host muscle (the
     vessels' own collapse is the tube law of :mod:`usflow.sim.deformation`); bone is rigid."""
-    modulus = np.full(len(TissueType), config.muscle_elastic.modulus_kpa)
-    stiffening = np.full(len(TissueType), config.muscle_elastic.stiffening)
-    for tissue, elastic in ((TissueType.SKIN, config.skin_elastic), (TissueType.FAT, config.fat_elastic)):
+    modulus = np.full(len(TissueType), location.muscle.modulus_kpa)
+    stiffening = np.full(len(TissueType), location.muscle.stiffening)
+    for tissue, elastic in ((TissueType.SKIN, location.skin), (TissueType.FAT, location.fat)):
         modulus[tissue], stiffening[tissue] = elastic.modulus_kpa, elastic.stiffening
     modulus[TissueType.BONE] = np.inf
     return modulus, stiffening
@@ -137,6 +157,13 @@ class CompressionField:
         _inverse_kernel(x, y, self.uy, self.ux, self.xi0_mm, self.spacing_mm, out_xi, out_y)
         return out_xi, out_y
 
+    def strain_at(self, xi_mm: np.ndarray, y_mm: np.ndarray) -> np.ndarray:
+        """Smoothed compressive strain at body points ``(xi, Y)`` (1-D, mm), bilinear between the nodes."""
+        xi, y = _as_1d_pair(xi_mm, y_mm)
+        out = np.empty_like(xi)
+        _bilinear_kernel(xi, y, self.strain, self.xi0_mm, self.spacing_mm, out)
+        return out
+
 
 def _as_1d_pair(a, b) -> tuple[np.ndarray, np.ndarray]:
     a = np.ascontiguousarray(a, dtype=np.float64)
@@ -147,32 +174,40 @@ def _as_1d_pair(a, b) -> tuple[np.ndarray, np.ndarray]:
 
 
 @lru_cache(maxsize=8)
-def _node_grid(config: PhantomConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Lateral nodes (nx,), depth nodes (ny,) and the stress influence ``I`` (ny, nx) of a config."""
+def _node_grid(config: PhantomConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Lateral nodes (nx,) and depth nodes (ny,) of a config's compression grid (mm)."""
     h = _GRID_SPACING_MM
     half = np.ceil((config.field_of_view_mm / 2 + _GRID_LATERAL_MARGIN_MM) / h) * h
     xi = np.linspace(-half, half, int(round(2 * half / h)) + 1)
     depth = config.field_of_view_mm + config.depth_margin_mm
     y = np.arange(0.0, depth + h / 2, h)
-    influence = boussinesq_influence(xi[None, :], y[:, None], config)
-    for arr in (xi, y, influence):
+    for arr in (xi, y):
         arr.setflags(write=False)
-    return xi, y, influence
+    return xi, y
 
 
-def compression_field(anatomy: Anatomy, config: PhantomConfig, force_n: float, probe_x_mm: float) -> CompressionField:
-    """The compression map ``G`` for probe force ``force_n`` (N) at lateral probe position ``probe_x_mm``."""
-    xi, y, influence = _node_grid(config)
+def compression_field(anatomy: Anatomy, config: PhantomConfig, location: Location, force_n: float,
+                      probe_x_mm: float) -> CompressionField:
+    """The compression map ``G`` for probe force ``force_n`` (N) at lateral probe position ``probe_x_mm``, in the
+    probe frame of the location's tilted probe (node ``(xi, Y)`` sees body point ``(probe_x + xi − Y tan(tilt), Y)``)."""
+    xi, y = _node_grid(config)
     h = _GRID_SPACING_MM
-    labels = anatomy.labels(np.broadcast_to(probe_x_mm + xi[None, :], influence.shape), np.broadcast_to(y[:, None], influence.shape))
-    modulus, stiffening = _elastic_tables(config)
-    stress = probe_pressure_kpa(force_n, config) * influence
+    influence = boussinesq_influence(xi[None, :], y[:, None], location.probe_width_mm, config.probe_elevation_mm,
+                                     location.heel_toe)
+    body_x = probe_x_mm + xi[None, :] - location.tilt_slope * y[:, None]
+    labels = anatomy.labels(body_x, np.broadcast_to(y[:, None], influence.shape))
+    modulus, stiffening = _elastic_tables(location)
+    stress = probe_pressure_kpa(force_n, location.probe_width_mm, config.probe_elevation_mm) * influence
     strain = fung_strain(stress, modulus[labels], stiffening[labels])
     strain = gaussian_filter(strain, config.strain_smoothing_mm / h, mode="nearest")
+    traction = location.tangential_ratio * stress  # kPa, signed
+    shear = np.sign(traction) * fung_strain(np.abs(traction), modulus[labels] / 3.0, stiffening[labels])
+    shear = gaussian_filter(shear, config.strain_smoothing_mm / h, mode="nearest")
     uy = -cumulative_trapezoid(strain, dx=h, axis=0, initial=0.0)
     lateral = cumulative_trapezoid(strain, dx=h, axis=1, initial=0.0)
     centre = (xi.size - 1) // 2
-    ux_body = config.lateral_bulge * (lateral - lateral[:, centre : centre + 1])
+    ux_body = location.lateral_bulge * (lateral - lateral[:, centre : centre + 1])
+    ux_body -= cumulative_trapezoid(shear, dx=h, axis=0, initial=0.0)
     ux = np.empty_like(ux_body)
     _tabulate_at_compressed_depth(uy, ux_body, h, ux)
     return CompressionField(float(xi[0]), h, uy, ux, strain)
@@ -261,6 +296,15 @@ def _compress_inverse_point(x, y, uy, ux, xi0, h, col, row):
     else:
         yy = k * h + h * (y - c0) / (c1 - c0)
     return xi, yy, j, k
+
+
+@njit(cache=True, fastmath=True)
+def _bilinear_kernel(xi, y, table, xi0, h, out):
+    ny, nx = table.shape
+    for n in range(xi.size):
+        j, a = _cell((xi[n] - xi0) / h, nx)
+        i, b = _cell(y[n] / h, ny)
+        out[n] = (1 - a) * ((1 - b) * table[i, j] + b * table[i + 1, j]) + a * ((1 - b) * table[i, j + 1] + b * table[i + 1, j + 1])
 
 
 @njit(cache=True, fastmath=True)

@@ -1,13 +1,16 @@
 """The fixed scatterer field of one location: diffuse scatterers plus coherent (specular) line reflectors.
 
-Diffuse scatterers are a Poisson point field whose density and strength depend on the tissue
-(:class:`usflow.sim.config.Echo`): ``n_cell`` equal-strength scatterers per resolution cell (density ρ),
-amplitude ``sqrt(10^(dB/10) / (ρ Δ²))`` so that speckle has mean intensity ``10^(dB/10)`` relative to
-muscle. Random positions give the echoes uniformly random phases (random-phasor sum: Rayleigh envelope
-for many scatterers per cell, sparse spiky speckle for few).
+Diffuse scatterers are a Poisson point field in a slab of ``elevation_slab_mm`` around the imaging plane, whose
+density and strength depend on the tissue (:class:`usflow.sim.config.Echo`): ``n_cell`` equal-strength
+scatterers per resolution cell (in-plane density ρ, i.e. ρ / t per mm³ with ``t = √π σ_e`` the effective
+thickness of the elevational beam ``exp(−z²/2σ_e²)``), amplitude ``sqrt(10^(dB/10) / (ρ Δ²))`` so that speckle
+has mean intensity ``10^(dB/10)`` relative to muscle. Random positions give the echoes uniformly random phases
+(random-phasor sum: Rayleigh envelope for many scatterers per cell, sparse spiky speckle for few). Out-of-plane
+motion changes which scatterers the elevational beam weights, so speckle decorrelates with it as in tissue.
 
 Specular interfaces (dermis line, fascia, septa, vessel lumen boundaries, bone surface) are dense lines of
-equal-amplitude points, ``λ/8`` apart along the curve. Their echoes add coherently where the interface is
+equal-amplitude points, ``λ/8`` apart along the curve; the interfaces extend in elevation, so their echo does
+not depend on the elevational position (``z`` is NaN for them). Their echoes add coherently where the interface is
 perpendicular to the beam and cancel where it is tilted (the echo phase ``2k0·y`` then varies across the
 beam) — the angle dependence of specular reflection, e.g. bright top and bottom vessel walls, fainter sides.
 A depth jitter of ``interface_roughness_mm`` (rough interface) turns part of the echo diffuse, so tilted
@@ -34,16 +37,18 @@ _SCATTERER_LATERAL_MARGIN_MM = 5.0  # beyond the widest probe position plus half
 
 @dataclass(frozen=True)
 class ScattererField:
-    """Point scatterers sorted by ``x_mm``: body positions (N,) float32 mm, amplitudes (N,) float32."""
+    """Point scatterers sorted by ``x_mm``: body positions (N,) float32 mm, elevational positions ``z_mm`` (N,)
+    float32 (NaN: a specular interface, the same at every elevation), amplitudes (N,) float32."""
 
     x_mm: np.ndarray
     y_mm: np.ndarray
+    z_mm: np.ndarray
     amplitude: np.ndarray
 
-    def window(self, x_min_mm: float, x_max_mm: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Views of the scatterers with ``x_min_mm <= x < x_max_mm``."""
+    def window(self, x_min_mm: float, x_max_mm: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Views ``(x, y, z, amplitude)`` of the scatterers with ``x_min_mm <= x < x_max_mm``."""
         i0, i1 = np.searchsorted(self.x_mm, np.array([x_min_mm, x_max_mm], dtype=self.x_mm.dtype))
-        return self.x_mm[i0:i1], self.y_mm[i0:i1], self.amplitude[i0:i1]
+        return self.x_mm[i0:i1], self.y_mm[i0:i1], self.z_mm[i0:i1], self.amplitude[i0:i1]
 
 
 def _scatterer_half_width_mm(config: PhantomConfig) -> float:
@@ -56,9 +61,9 @@ def generate_scatterers(anatomy: Anatomy, config: PhantomConfig, seed: int) -> S
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x5CA7]))
     diffuse = _diffuse(anatomy, config, rng)
     lines = _specular(anatomy, config, rng)
-    x, y, amp = (np.concatenate([d, s]) for d, s in zip(diffuse, lines))
+    x, y, z, amp = (np.concatenate([d, s]) for d, s in zip(diffuse, lines))
     order = np.argsort(x, kind="stable")
-    return ScattererField(*(np.ascontiguousarray(v[order], dtype=np.float32) for v in (x, y, amp)))
+    return ScattererField(*(np.ascontiguousarray(v[order], dtype=np.float32) for v in (x, y, z, amp)))
 
 
 def _diffuse(anatomy: Anatomy, config: PhantomConfig, rng: np.random.Generator):
@@ -71,13 +76,16 @@ def _diffuse(anatomy: Anatomy, config: PhantomConfig, rng: np.random.Generator):
     for tissue, echo in table.items():
         density[tissue] = echo.scatterers_per_cell / cell
         amplitude[tissue] = 10.0 ** (echo.echogenicity_db / 20.0) / np.sqrt(density[tissue] * config.pixel_spacing_mm**2)
-    n = rng.poisson(density.max() * 2 * half * depth)
+    slab = config.elevation_slab_mm
+    beam_thickness = np.sqrt(np.pi) * config.elevation_sigma_mm  # ∫ exp(−z²/σ²) dz: effective thickness
+    n = rng.poisson(density.max() * 2 * half * depth * slab / beam_thickness)
     x = rng.uniform(-half, half, n)
     y = rng.uniform(0.0, depth, n)
     labels = anatomy.labels(x, y)
     keep = rng.random(n) < density[labels] / density.max()  # thinning to each tissue's density
     x, y, labels = x[keep], y[keep], labels[keep]
-    return x, y, amplitude[labels]
+    z = rng.uniform(-slab / 2, slab / 2, x.size)
+    return x, y, z, amplitude[labels]
 
 
 def _specular(anatomy: Anatomy, config: PhantomConfig, rng: np.random.Generator):
@@ -114,7 +122,8 @@ def _specular(anatomy: Anatomy, config: PhantomConfig, rng: np.random.Generator)
         b = anatomy.bone
         theta = _stratified(rng, np.pi, 2 * np.pi, np.pi * b.radius_mm / spacing)  # upper half (y < centre)
         add(b.x_mm + b.radius_mm * np.cos(theta), b.y_mm + b.radius_mm * np.sin(theta), config.bone_db)
-    return np.concatenate(xs), np.concatenate(ys), np.concatenate(amps)
+    x = np.concatenate(xs)
+    return x, np.concatenate(ys), np.full(x.size, np.nan), np.concatenate(amps)
 
 
 def _stratified(rng: np.random.Generator, lo: float, hi: float, count: float) -> np.ndarray:

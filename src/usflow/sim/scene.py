@@ -1,12 +1,19 @@
 """One phantom location and its frames: :class:`PhantomScene` renders B-mode, masks and ground-truth flow.
 
-A frame at probe force ``F`` and lateral probe position ``p`` is made by
+A location (seed) draws its anatomy (:mod:`~usflow.sim.anatomy`) and its mechanics, probe contact and
+palpation position (:mod:`~usflow.sim.location`). A frame at probe force ``F`` and lateral probe position ``p``
+is made by
 
 1. inverting the pose's forward map on the pixel grid, ``X = φ_{F,p}⁻¹(x)`` (body point seen at pixel x);
 2. tissue labels ``anatomy(X)`` → vessel mask and the attenuation along each beam;
 3. ground truth ``u(x) = φ_ref(X) − x`` (pixels): where the pixel's tissue was in the reference frame,
    so ``image(x) ≈ reference.image(x + u(x))`` — the project's flow convention (:mod:`usflow.flow`);
-4. moving the scene's fixed scatterers with ``φ_{F,p}`` and forming the B-mode image (:mod:`usflow.sim.bmode`).
+4. moving the scene's fixed scatterers with ``φ_{F,p}`` in the plane and out of it (the squeezed tissue's
+   elevational share of the incompressible volume change, ``z ↦ z (1 + (1 − ν_lat) ε)``, and the probe's
+   elevational drift, ``location.elevation_drift_mm_per_n · F``, plus any ``elevation_mm``), weighting each
+   diffuse scatterer by the elevational beam ``exp(−z²/2σ_e²)`` and forming the B-mode image
+   (:mod:`usflow.sim.bmode`). The ground truth is the in-plane motion; the elevational motion shows only as
+   speckle decorrelation.
 
 Tissue that is outside the reference image in the reference frame (pushed up from below the image by the
 compression, or entering from the side while scanning) has ``x + u(x)`` outside the image:
@@ -28,6 +35,7 @@ from usflow.sim.anatomy import Anatomy, generate_anatomy
 from usflow.sim.bmode import BModeImager
 from usflow.sim.config import PhantomConfig
 from usflow.sim.deformation import Deformation, build_deformation
+from usflow.sim.location import Location, draw_location
 from usflow.sim.scatterers import ScattererField, generate_scatterers
 from usflow.sim.tissue import TissueType
 
@@ -64,10 +72,12 @@ class SimFrame:
 
 
 class PhantomScene:
-    """One random anatomy ("location") with its fixed scatterer field, seeded.
+    """One random location: anatomy, mechanics and probe contact (:attr:`location`), and its fixed scatterer
+    field, seeded.
 
     ``render`` is a pure function of its arguments (same arguments → identical arrays, in any call order);
-    deformations of recent poses are cached.
+    deformations of recent poses are cached. A probe position of ``None`` is the location's palpation position
+    ``location.palpation_x_mm``.
     """
 
     def __init__(self, seed: int, config: PhantomConfig = PhantomConfig()):
@@ -77,25 +87,29 @@ class PhantomScene:
             raise ValueError(f"config must be a PhantomConfig, got {type(config).__name__}")
         self.seed = int(seed)
         self.config = config
-        self.anatomy: Anatomy = generate_anatomy(self.seed, config)
+        self.location: Location = draw_location(self.seed, config)
+        self.anatomy: Anatomy = generate_anatomy(self.seed, config, self.location.palpation_x_mm)
         self.scatterers: ScattererField = generate_scatterers(self.anatomy, config, self.seed)
         self.imager = BModeImager(config)
         n, dx = config.image_size, config.pixel_spacing_mm
         centres = (np.arange(n) + 0.5) * dx
         self._pixel_x = np.tile(centres - config.field_of_view_mm / 2, n)  # raster order, mm
         self._pixel_y = np.repeat(centres, n)
-        self._deformation = lru_cache(maxsize=4)(partial(build_deformation, self.anatomy, config))
+        self._deformation = lru_cache(maxsize=4)(partial(build_deformation, self.anatomy, config, self.location))
 
-    def deformation(self, force_n: float, probe_x_mm: float = 0.0) -> Deformation:
+    def deformation(self, force_n: float, probe_x_mm: float | None = None) -> Deformation:
         """The forward map ``φ`` (body mm → probe-frame mm) of a pose, validated."""
         return self._deformation(*self._check_pose(force_n, probe_x_mm, "force_n", "probe_x_mm"))
 
-    def render(self, force_n: float, probe_x_mm: float = 0.0, *, reference: tuple[float, float] = (2.0, 0.0),
-               time_s: float = 0.0, timings: dict[str, float] | None = None) -> SimFrame:
+    def render(self, force_n: float, probe_x_mm: float | None = None, *,
+               reference: tuple[float, float | None] = (2.0, None), time_s: float = 0.0, elevation_mm: float = 0.0,
+               timings: dict[str, float] | None = None) -> SimFrame:
         """B-mode, mask and GT flow at probe force force_n (N) and lateral probe position probe_x_mm (mm),
         flow relative to the frame at reference=(force_n, probe_x_mm).
 
         time_s: acquisition time (s), stored in the frame; with the pose it seeds the frame's electronic noise.
+        elevation_mm: an elevational offset of the probe (mm) on top of its force drift, within
+        ``±config.elevation_margin_mm``; it changes the speckle, not the in-plane ground truth.
         timings: if a dict is given, the seconds spent in each stage are added to it (``bench/bench_sim.py``).
         """
         pose = self._check_pose(force_n, probe_x_mm, "force_n", "probe_x_mm")
@@ -105,6 +119,7 @@ class PhantomScene:
         time_s = _as_float(time_s, "time_s")
         if not math.isfinite(time_s):
             raise ValueError(f"time_s must be finite, got {time_s}")
+        elevation_mm = self._check_elevation(elevation_mm)
         lap = _StageClock(timings)
         n, dx = self.config.image_size, self.config.pixel_spacing_mm
         phi, ref = self._deformation(*pose), self._deformation(*ref_pose)
@@ -121,17 +136,53 @@ class PhantomScene:
             flow = np.stack(((ref_x - self._pixel_x) / dx, (ref_y - self._pixel_y) / dx), axis=-1)
             flow = flow.reshape(n, n, 2).astype(np.float32)
         lap("ground-truth flow")
-        margin = 2.0 * self.imager.psf.pad * dx + 0.5  # mm of tissue whose PSF can reach the image
-        sx, sy, amp = self.scatterers.window(body_x.min() - margin, body_x.max() + margin)
-        x, y = phi.forward(sx, sy)
-        lap("scatterer motion")
-        iq = self.imager.beamform(x, y, amp)
-        lap("beamforming")
+        iq = self._echo(phi, body_x, elevation_mm, lap)
         image, _ = self.imager.bmode(iq, labels, self.imager.noise(self._noise_rng(pose, time_s)))
         lap("noise, TGC, log compression")
         return SimFrame(image, mask, flow, pose[0], time_s, pose[1])
 
+    def echo(self, force_n: float, probe_x_mm: float | None = None, *, elevation_mm: float = 0.0) -> np.ndarray:
+        """The beamformed echo ``(H, W)`` complex64 of a pose, before attenuation, noise and envelope detection
+        (muscle intensity 1): what the elevational beam and the scatterers' motion make of the speckle."""
+        phi = self._deformation(*self._check_pose(force_n, probe_x_mm, "force_n", "probe_x_mm"))
+        elevation_mm = self._check_elevation(elevation_mm)
+        body_x, _ = phi.inverse(self._pixel_x, self._pixel_y)
+        return self._echo(phi, body_x, elevation_mm, _StageClock(None))
+
+    def _echo(self, phi: Deformation, body_x: np.ndarray, elevation_mm: float, lap: "_StageClock") -> np.ndarray:
+        """IQ of the scatterers that can reach the image (body x within the image's, plus the PSF's reach)."""
+        margin = 2.0 * self.imager.psf.pad * self.config.pixel_spacing_mm + 0.5  # mm
+        sx, sy, sz, amp = self.scatterers.window(body_x.min() - margin, body_x.max() + margin)
+        xi, sy_collapsed = phi.probe_relative(sx, sy)
+        x, y = phi.compression.forward(xi, sy_collapsed)
+        amp = amp * self._elevation_weight(phi, xi, sy_collapsed, sz, elevation_mm)
+        lap("scatterer motion")
+        iq = self.imager.beamform(x, y, amp)
+        lap("beamforming")
+        return iq
+
+    def _check_elevation(self, elevation_mm) -> float:
+        elevation_mm = _as_float(elevation_mm, "elevation_mm")
+        margin = self.config.elevation_margin_mm
+        if not abs(elevation_mm) <= margin:
+            raise ValueError(f"elevation_mm must be within ±{margin:.2f} mm (PhantomConfig.elevation_margin_mm), got {elevation_mm}")
+        return elevation_mm
+
+    def _elevation_weight(self, phi: Deformation, xi: np.ndarray, y: np.ndarray, z: np.ndarray,
+                          elevation_mm: float) -> np.ndarray:
+        """Elevational beam weight ``exp(−z'²/2σ_e²)`` (N,) float32 of scatterers at tilted-probe coordinates
+        ``(xi, y)`` and slab position ``z`` (NaN: specular, weight 1), ``z'`` their elevation after the tissue's
+        out-of-plane expansion and the probe's drift."""
+        location, config = self.location, self.config
+        strain = phi.compression.strain_at(xi, y)
+        offset = location.elevation_drift_mm_per_n * phi.force_n + elevation_mm
+        moved = z * (1.0 + (1.0 - location.lateral_bulge) * strain) - offset
+        weight = np.exp(-0.5 * (moved / config.elevation_sigma_mm) ** 2)
+        return np.where(np.isnan(z), 1.0, weight).astype(np.float32)
+
     def _check_pose(self, force_n, probe_x_mm, force_name: str, probe_name: str) -> tuple[float, float]:
+        if probe_x_mm is None:
+            probe_x_mm = self.location.palpation_x_mm
         force, probe_x = _as_float(force_n, force_name), _as_float(probe_x_mm, probe_name)
         f_max, extent = self.config.max_force_n, self.config.lateral_extent_mm
         if not (math.isfinite(force) and 0.0 <= force <= f_max):

@@ -53,8 +53,9 @@ def palpation_forces(n_frames: int, force_min_n: float, force_max_n: float, n_cy
 
 def simulate_palpation(seed: int, config: PhantomConfig = PhantomConfig(), *, n_frames: int = 21,
                        force_min_n: float = 2.0, force_max_n: float = 22.0, n_cycles: float = 0.5,
-                       frame_rate_hz: float = 10.0, probe_x_mm: float = 0.0) -> SimSequence:
-    """Sinusoidal palpation at lateral position ``probe_x_mm``: ``n_cycles = 0.5`` is a monotonic
+                       frame_rate_hz: float = 10.0, probe_x_mm: float | None = None) -> SimSequence:
+    """Sinusoidal palpation at lateral position ``probe_x_mm`` (``None``: the location's palpation position,
+    ``PhantomScene(seed).location.palpation_x_mm``): ``n_cycles = 0.5`` is a monotonic
     ``force_min_n → force_max_n`` loading ramp, 1.0 loads and unloads. Frame ``i`` at ``t = i / frame_rate_hz``."""
     n_frames = _frame_count(n_frames)
     n_cycles, frame_rate_hz = _positive(n_cycles, "n_cycles"), _positive(frame_rate_hz, "frame_rate_hz")
@@ -63,6 +64,7 @@ def simulate_palpation(seed: int, config: PhantomConfig = PhantomConfig(), *, n_
              f"in (force_min_n, {config.max_force_n}] N", force_max_n)
     scene = PhantomScene(seed, config)
     forces = palpation_forces(n_frames, float(force_min_n), float(force_max_n), n_cycles)
+    probe_x_mm = scene.location.palpation_x_mm if probe_x_mm is None else probe_x_mm
     reference = (float(forces[0]), float(probe_x_mm))
     frames = [scene.render(float(f), probe_x_mm, reference=reference, time_s=i / frame_rate_hz) for i, f in enumerate(forces)]
     return SimSequence("palpation", int(seed), config, frames)
@@ -72,18 +74,20 @@ def simulate_scanning(seed: int, config: PhantomConfig = PhantomConfig(), *, n_f
                       force_n: float = 8.0, speed_mm_s: float = 5.0, frame_rate_hz: float = 10.0,
                       start_x_mm: float | None = None) -> SimSequence:
     """Lateral scan at constant force: the probe moves ``speed_mm_s / frame_rate_hz`` mm per frame (negative
-    speed: to the left), starting at ``start_x_mm`` (default: the sweep is centred on 0). Tissue enters from
-    the side the probe moves to; its ground truth points outside the reference image there."""
+    speed: to the left), starting at ``start_x_mm`` (default: the sweep is centred on the location's palpation
+    position). Tissue enters from the side the probe moves to; its ground truth points outside the reference
+    image there."""
     n_frames = _frame_count(n_frames)
     frame_rate_hz = _positive(frame_rate_hz, "frame_rate_hz")
     _require(isinstance(speed_mm_s, Real) and math.isfinite(speed_mm_s), "speed_mm_s", "a finite speed", speed_mm_s)
     step = speed_mm_s / frame_rate_hz
-    start = -step * (n_frames - 1) / 2 if start_x_mm is None else float(start_x_mm)
+    scene = PhantomScene(seed, config)
+    centre = scene.location.palpation_x_mm
+    start = centre - step * (n_frames - 1) / 2 if start_x_mm is None else float(start_x_mm)
     positions = start + step * np.arange(n_frames)
     extent = config.lateral_extent_mm
     _require(bool(np.all(np.abs(positions) <= extent)), "the scan (start_x_mm, speed_mm_s, n_frames)",
              f"within ±{extent} mm (PhantomConfig.lateral_extent_mm)", (positions[0], positions[-1]))
-    scene = PhantomScene(seed, config)
     reference = (float(force_n), float(positions[0]))
     frames = [scene.render(force_n, float(x), reference=reference, time_s=i / frame_rate_hz) for i, x in enumerate(positions)]
     return SimSequence("scanning", int(seed), config, frames)
