@@ -1,18 +1,23 @@
-"""Classical baselines tuned on validation: every setting of a grid scored by end-point error on the val
-split, the best setting of each method then measured on the test pair sets beside its default.
+"""Classical baselines tuned on validation: every setting of a grid scored on the val split by end-point
+error (ground truth) and by the unsupervised selection criterion (usflow.eval.criteria, what real data
+allows); each family's setting chosen by either is then measured on the test pair sets beside its default.
 
-    .venv/bin/python bench/tune_baselines.py [--methods [dis farneback demons]] [--checkpoint A.ckpt ...]
-        [--chain-alpha A ...] [--final-refinement STEPS ...] [--out DIR]
+    .venv/bin/python bench/tune_baselines.py [--methods [dis farneback demons classical_chain]]
+        [--checkpoint A.ckpt ...] [--chain-alpha A ...] [--final-refinement STEPS ...] [--out DIR]
         [hydra overrides of eval.py's config, e.g. data.root=DIR]
 
-Validation pairs: the val split's 2 N → 6, 10 and 14 N pairs, the pairs every U-RAFT choice in
-docs/registration.md was made on; ``--checkpoint`` scores trained registrars on the same pairs (and on the
-test sets), ``--chain-alpha`` a guided chain with its DIS step at other smoothness weights,
-``--final-refinement`` each checkpoint with these final variational refinements (YAML lists of steps, as
-``model.net.final_refinement``). Writes, under
-``--out`` (default outputs/tune_baselines, never overwritten): validation.md (every setting, best first),
-test.md / test.csv (eval.py's columns) and validation_pareto.png (EPE against SSIM, with the true flow's
-SSIM: SSIM above it means the flow fits speckle rather than tissue).
+Families: Farneback, DIS, Demons and ``classical_chain`` (a Pipeline: DIS → DIS at full resolution →
+variational refinement, configs/model/classical_chain.yaml). Validation pairs: the val split's 2 N → 6, 10
+and 14 N pairs, the pairs every U-RAFT choice in docs/registration.md was made on; ``--checkpoint`` scores
+trained registrars on the same pairs (and on the test sets), ``--chain-alpha`` a guided chain with its DIS
+step at other smoothness weights, ``--final-refinement`` each checkpoint with these final variational
+refinements (YAML lists of steps, as ``model.net.final_refinement``). Writes, under ``--out`` (default
+outputs/tune_baselines, never overwritten): validation.md (each family's two choices and the Spearman
+correlation of criterion and −EPE over its settings, then every setting, best EPE first), test.md /
+test.csv (eval.py's columns, with the per-location spread of EPE), chosen_settings.yaml (family →
+``by_epe`` / ``by_criterion``, each a ``net:`` entry of a model config), validation_criterion.png (per
+family, criterion against EPE, both choices marked) and validation_pareto.png (EPE against SSIM, with the
+true flow's SSIM: SSIM above it means the flow fits speckle rather than tissue).
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -32,25 +38,57 @@ import torch  # noqa: E402
 import yaml  # noqa: E402
 from hydra import compose, initialize_config_dir  # noqa: E402
 from hydra.utils import instantiate  # noqa: E402
+from scipy.stats import spearmanr  # noqa: E402
 from torch.utils.data import DataLoader  # noqa: E402
 from tqdm.auto import tqdm  # noqa: E402
 
+from usflow.baselines import DISRegistrar, VariationalRefinementRegistrar  # noqa: E402
 from usflow.baselines.base import Registrar  # noqa: E402
 from usflow.data.datasets import ForcePairDataset, PairSpec  # noqa: E402
+from usflow.eval.criteria import LAMBDA_FB, LAMBDA_FOLD, score_registrar  # noqa: E402
 from usflow.eval.metrics import registration_metrics  # noqa: E402
 from usflow.eval.tables import summarise, write_tables  # noqa: E402
 from usflow.models.raft import RAFTRegistrar, final_refiners  # noqa: E402
+from usflow.pipeline import Pipeline, stage_record  # noqa: E402
 from usflow.registration import CLASSICAL, load_registrar  # noqa: E402
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 FEATURE_RADIUS = 8  # px, as eval.py's F-SSIM
-# each method's grid: argument → values (the other arguments keep their defaults)
+
+
+def classical_chain(*, dis_alpha: float | None = None, refinement_alpha: float = 20.0) -> Pipeline:
+    """configs/model/classical_chain.yaml's pipeline: DIS ("medium") → DIS at full resolution (variational weight
+    ``dis_alpha``, ``None``: the preset's) → variational refinement alone (weight ``refinement_alpha``)."""
+    return Pipeline(stages=[
+        DISRegistrar(preset="medium"),
+        DISRegistrar(preset="medium", finest_scale=0, variational_alpha=dis_alpha),
+        VariationalRefinementRegistrar(alpha=refinement_alpha),
+    ])
+
+
+# each tuned family: how to build one setting, and its grid (argument → values; the rest keep their defaults)
+FAMILIES = {"farneback": CLASSICAL["farneback"], "dis": CLASSICAL["dis"], "demons": CLASSICAL["demons"],
+            "classical_chain": classical_chain}
 GRIDS = {
     "dis": {"finest_scale": [0, 1, 2], "variational_alpha": [10.0, 20.0, 40.0, 80.0], "variational_iterations": [5, 20]},
     "farneback": {"winsize": [11, 21, 31, 41], "levels": [3, 4, 5], "poly_n": [5, 7]},
     "demons": {"variant": ["symmetric", "diffeomorphic"], "iterations": [50, 200], "smoothing_sigma": [1.0, 2.0, 3.0]},
+    "classical_chain": {"dis_alpha": [10.0, 20.0, 40.0], "refinement_alpha": [5.0, 10.0, 20.0]},
 }
-SCORED = ("epe", "ssim", "folding_pct")
+SCORED = ("epe", "ssim", "folding_pct", "selection_score")
+
+
+@dataclass
+class Tuning:
+    """One family scored on validation: ``scores`` ``[(label, per-pair values)]`` (the grid, then the default),
+    the grid settings chosen by lowest mean EPE and by highest mean criterion, and the Spearman correlation of
+    criterion and −EPE over all scored settings."""
+
+    family: str
+    scores: list[tuple[str, dict]]
+    by_epe: dict
+    by_criterion: dict
+    spearman: float
 
 
 def pair_batch(dataset: ForcePairDataset, what: str) -> dict[str, torch.Tensor]:
@@ -61,7 +99,8 @@ def pair_batch(dataset: ForcePairDataset, what: str) -> dict[str, torch.Tensor]:
 
 
 def measure(net: Registrar, batches: list[dict]) -> dict[str, list[float]]:
-    """Per-pair metrics of ``net`` over ``batches`` (eval.py's metrics), plus ``ms_per_pair``."""
+    """Per-pair metrics of ``net`` over ``batches`` (eval.py's metrics), plus ``ms_per_pair`` and the pairs'
+    ``sequence`` names (their locations)."""
     values: dict[str, list[float]] = {}
     for batch in batches:
         start = time.perf_counter()
@@ -70,6 +109,7 @@ def measure(net: Registrar, batches: list[dict]) -> dict[str, list[float]]:
         ms = 1e3 * (time.perf_counter() - start) / len(flow)
         metrics = {k: v.tolist() for k, v in registration_metrics(batch, flow).items()}
         metrics["ms_per_pair"] = [ms] * len(flow)
+        metrics["sequence"] = list(batch["sequence"])
         for key, v in metrics.items():
             values.setdefault(key, []).extend(v)
     return values
@@ -91,17 +131,43 @@ def summary(values: dict[str, list[float]]) -> dict[str, float]:
     return {key: mean(values, key) for key in SCORED}
 
 
-def tune(method: str, val: list[dict]) -> tuple[list[tuple[str, dict]], dict]:
-    """Every setting of ``method``'s grid and its default scored on ``val``: ``[(label, values)]`` and the
-    setting with the lowest mean EPE."""
-    scores, settings = [], grid_settings(GRIDS[method])
-    for setting in tqdm(settings, desc=f"tuning {method}", unit="setting"):
-        scores.append((label(method, setting), measure(CLASSICAL[method](**setting), val)))
-    epes = [mean(v, "epe") for _, v in scores]
-    best = settings[int(np.argmin(epes))]
-    print(f"{method}: best on validation {label(method, best)}, EPE {min(epes):.3f} px")
-    scores.append((label(method, {}), measure(CLASSICAL[method](), val)))
-    return scores, best
+def validate(net: Registrar, val: list[dict]) -> dict[str, list[float]]:
+    """Per-pair validation values of ``net``: eval.py's metrics (:func:`measure`, ground truth) and the terms
+    of the selection criterion (:func:`usflow.eval.criteria.score_registrar`, none)."""
+    return {**measure(net, val), **score_registrar(net, val)}
+
+
+def tune(family: str, val: list[dict]) -> Tuning:
+    """Every setting of ``family``'s grid and its default scored on ``val``; the grid's choices by EPE and by
+    the criterion."""
+    settings, build = grid_settings(GRIDS[family]), FAMILIES[family]
+    scores = [(label(family, s), validate(build(**s), val))
+              for s in tqdm(settings, desc=f"tuning {family}", unit="setting")]
+    epes, criteria = [mean(v, "epe") for _, v in scores], [mean(v, "selection_score") for _, v in scores]
+    by_epe, by_criterion = settings[int(np.argmin(epes))], settings[int(np.argmax(criteria))]
+    scores.append((label(family, {}), validate(build(), val)))
+    rho = spearmanr([mean(v, "selection_score") for _, v in scores], [-mean(v, "epe") for _, v in scores]).statistic
+    print(f"{family}: by EPE {label(family, by_epe)} ({min(epes):.3f} px), by criterion {label(family, by_criterion)} "
+          f"({mean(dict(scores)[label(family, by_criterion)], 'epe'):.3f} px); Spearman rho {rho:.2f}")
+    return Tuning(family, scores, by_epe, by_criterion, float(rho))
+
+
+def net_config(net: Registrar) -> dict:
+    """``net`` as the ``net:`` entry of a model config (``_target_`` and its arguments; a pipeline's stages alike)."""
+    if isinstance(net, Pipeline):
+        return {"_target_": "usflow.pipeline.Pipeline", "stages": [net_config(stage) for stage in net.stages]}
+    record = stage_record(net)
+    return {"_target_": record["target"], **record["kwargs"]}
+
+
+def chosen_settings_yaml(tunings: list[Tuning]) -> str:
+    """chosen_settings.yaml: family → ``by_epe`` / ``by_criterion`` model-config ``net:`` entries."""
+    chosen = {t.family: {"by_epe": net_config(FAMILIES[t.family](**t.by_epe)),
+                         "by_criterion": net_config(FAMILIES[t.family](**t.by_criterion))} for t in tunings}
+    return ("# bench/tune_baselines.py: each family's setting chosen on validation by ground-truth EPE (by_epe)\n"
+            "# and by the unsupervised criterion of usflow.eval.criteria (by_criterion);\n"
+            "# each is a `net:` entry of configs/model/<family>.yaml\n"
+            + yaml.safe_dump(chosen, sort_keys=False))
 
 
 def checkpoint_name(path: str) -> str:
@@ -153,13 +219,66 @@ def with_final_refinement(net: RAFTRegistrar, steps: list[dict]) -> RAFTRegistra
     return net
 
 
+# validation.md's columns: header, key of the per-pair values, format of their mean
+VALIDATION_COLUMNS = (
+    ("EPE px", "epe", "{:.3f}"), ("criterion", "selection_score", "{:+.4f}"), ("SSIM gain", "photometric_gain", "{:+.4f}"),
+    ("FB error px", "fb_error_px", "{:.3f}"), ("SSIM", "ssim", "{:.3f}"), ("folding %", "folding_pct", "{:.2f}"),
+    ("ms/pair", "ms_per_pair", "{:.1f}"),
+)
+
+
 def validation_table(scores: list[tuple[str, dict]]) -> str:
     """Markdown of validation scores, best EPE first."""
-    lines = ["| setting | EPE px | SSIM | folding % | ms/pair |", "|---|---|---|---|---|"]
+    header = ["setting", *(h for h, _, _ in VALIDATION_COLUMNS)]
+    lines = [_markdown_row(header), "|---" * len(header) + "|"]
     for name, v in sorted(scores, key=lambda s: mean(s[1], "epe")):
-        cells = [f"{mean(v, 'epe'):.3f}", f"{mean(v, 'ssim'):.3f}", f"{mean(v, 'folding_pct'):.2f}", f"{mean(v, 'ms_per_pair'):.1f}"]
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        lines.append(_markdown_row([name, *(fmt.format(mean(v, key)) for _, key, fmt in VALIDATION_COLUMNS)]))
     return "\n".join(lines) + "\n"
+
+
+def tuning_section(t: Tuning) -> str:
+    """validation.md's section of one family: its two choices, the rank correlation, every setting."""
+    return (f"### {t.family}\n\nBy EPE: {label(t.family, t.by_epe)}.\nBy criterion: {label(t.family, t.by_criterion)}.\n"
+            f"Spearman rho(criterion, -EPE) over {len(t.scores)} settings: {t.spearman:.3f}.\n\n"
+            + validation_table(t.scores))
+
+
+def choices_table(tunings: list[Tuning]) -> str:
+    """Markdown: per family, the setting each selection rule chose, its validation EPE, and the rank correlation."""
+    header = ["family", "by EPE", "EPE px", "by criterion", "EPE px", "Spearman rho(criterion, -EPE)"]
+    lines = [_markdown_row(header), "|---" * len(header) + "|"]
+    for t in tunings:
+        scores = dict(t.scores)
+        a, b = label(t.family, t.by_epe), label(t.family, t.by_criterion)
+        cells = [a, f"{mean(scores[a], 'epe'):.3f}", b, f"{mean(scores[b], 'epe'):.3f}", f"{t.spearman:.3f}"]
+        lines.append(_markdown_row([t.family, *cells]))
+    return "\n".join(lines) + "\n"
+
+
+def _markdown_row(cells: list[str]) -> str:
+    return "| " + " | ".join(cells) + " |"
+
+
+def criterion_figure(tunings: list[Tuning], path: Path) -> None:
+    """Per family, the criterion against EPE on validation for every setting, both choices marked."""
+    fig, axes = plt.subplots(1, len(tunings), figsize=(4.0 * len(tunings), 3.8), squeeze=False)
+    for ax, t in zip(axes[0], tunings):
+        scores = dict(t.scores)
+        ax.scatter([mean(v, "epe") for v in scores.values()], [mean(v, "selection_score") for v in scores.values()],
+                   s=22, color="0.45", label="settings")
+        for setting, marker, text in ((t.by_epe, "o", "chosen by EPE"), (t.by_criterion, "*", "chosen by criterion")):
+            v = scores[label(t.family, setting)]
+            ax.scatter([mean(v, "epe")], [mean(v, "selection_score")], s=160, marker=marker, facecolors="none",
+                       edgecolors="C3" if marker == "o" else "C0", linewidths=1.6, label=text)
+        ax.set_title(f"{t.family} (Spearman rho {t.spearman:.2f})", fontsize=10)
+        ax.set_xlabel("EPE px (ground truth)")
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("selection score (no ground truth)")
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle("validation pairs: every setting of each family")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def pareto_figure(points: dict[str, list[dict]], truth_ssim: float, path: Path) -> None:
@@ -184,8 +303,8 @@ def pareto_figure(points: dict[str, list[dict]], truth_ssim: float, path: Path) 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--methods", nargs="*", default=list(GRIDS), choices=list(GRIDS),
-                        help="classical methods to tune (none: score the checkpoints only)")
+    parser.add_argument("--methods", nargs="*", default=list(FAMILIES), choices=list(FAMILIES),
+                        help="classical families to tune (none: score the checkpoints only)")
     parser.add_argument("--checkpoint", nargs="*", default=[], help="trained registrars to score on the same pairs")
     parser.add_argument("--chain-alpha", nargs="*", type=float, default=[], metavar="ALPHA",
                         help="also score each checkpoint (a U-RAFT guiding DIS) with its DIS step at these weights")
@@ -218,7 +337,7 @@ def main() -> None:
         cfg = compose("eval", overrides=args.overrides)
     data = instantiate(cfg.data)
     data.setup()
-    val_split, test_split = data.dataset.split("val"), data.dataset.split("test")
+    val_split, test_split = data.split_sequences("val"), data.split_sequences("test")
     val = [
         pair_batch(ForcePairDataset(val_split, PairSpec(2.0, f, 1.0), feature_radius=FEATURE_RADIUS), f"val 2 N -> {f:g} N")
         for f in args.val_forces
@@ -229,31 +348,40 @@ def main() -> None:
     }
 
     truth_ssim = float(torch.cat([registration_metrics(b, b["flow"])["ssim"] for b in val]).mean())
-    chosen: dict[str, Registrar] = {}  # name → registrar measured on the test sets
+    chosen: dict[str, tuple[str, Registrar]] = {}  # table name → (setting, registrar) measured on the test sets
     points: dict[str, list[dict]] = {}  # figure group → mean validation scores
-    tables = []
-    for method in args.methods:
-        scores, best = tune(method, val)
-        chosen[label(method, {})], chosen[f"{method} tuned"] = CLASSICAL[method](), CLASSICAL[method](**best)
-        points[method] = [summary(v) for _, v in scores]
-        tables.append(f"### {method}\n\nTuned: {label(method, best)}.\n\n" + validation_table(scores))
+    tunings = [tune(family, val) for family in args.methods]
+    for t in tunings:
+        build = FAMILIES[t.family]
+        chosen[label(t.family, {})] = (label(t.family, {}), build())
+        chosen[f"{t.family} by EPE"] = (label(t.family, t.by_epe), build(**t.by_epe))
+        chosen[f"{t.family} by criterion"] = (label(t.family, t.by_criterion), build(**t.by_criterion))
+        points[t.family] = [summary(v) for _, v in t.scores]
+    tables = [tuning_section(t) for t in tunings]
     for path in args.checkpoint:
         name = checkpoint_name(path)
         variants = checkpoint_variants(path, name, args.chain_alpha, final_refinements)
-        scores = [(variant, measure(net, val)) for variant, net in variants.items()]
-        chosen.update(variants)
+        scores = [(variant, validate(net, val)) for variant, net in variants.items()]
+        chosen.update({variant: (variant, net) for variant, net in variants.items()})
         points[name] = [summary(v) for _, v in scores]
         tables.append(f"### {name}\n\n" + validation_table(scores))
 
     out.mkdir(parents=True)
     (out / "validation.md").write_text(
         f"Validation: {sum(len(b['flow']) for b in val)} pairs, 2 N → {', '.join(f'{f:g}' for f in args.val_forces)} N; "
-        f"the true flow's SSIM is {truth_ssim:.3f}.\n\n" + "\n".join(tables)
+        f"the true flow's SSIM is {truth_ssim:.3f}. Criterion (usflow.eval.criteria): SSIM gain − {LAMBDA_FB:g} · FB "
+        f"error px − {LAMBDA_FOLD:g} · folding %.\n\n" + (choices_table(tunings) + "\n" if tunings else "") + "\n".join(tables)
     )
+    if tunings:
+        (out / "chosen_settings.yaml").write_text(chosen_settings_yaml(tunings))
+        criterion_figure(tunings, out / "validation_criterion.png")
     pareto_figure(points, truth_ssim, out / "validation_pareto.png")
+    measured: dict[str, dict] = {}  # setting → per-pair test values (a setting chosen by both rules runs once)
     rows = []
-    for name, net in tqdm(chosen.items(), desc="test sets", unit="method"):
-        rows += summarise(name, {pair_set: measure(net, batches) for pair_set, batches in tests.items()})
+    for name, (setting, net) in tqdm(chosen.items(), desc="test sets", unit="method"):
+        if setting not in measured:
+            measured[setting] = {pair_set: measure(net, batches) for pair_set, batches in tests.items()}
+        rows += summarise(name, measured[setting], pixel_spacing_mm=data.test_dataset.info.pixel_spacing_mm)
     md, _ = write_tables(rows, out, "test")
     print(md.read_text())
     print(f"outputs written to: {out}")

@@ -1,4 +1,8 @@
-# python generate.py dataset=palpation|scanning out_dir=DIR n_sequences=N image_size=256 seed=S
+# python generate.py dataset=palpation|scanning out_dir=DIR [n_sequences=N] [image_size=256] [seed=S]
+#   train and val splits of data seed S (n_sequences ≥ one per split); for a test split of your own:
+#   'splits={train: 0.7, val: 0.1, test: 0.2}'
+# python generate.py dataset=palpation|scanning out_dir=DIR fresh_test=true [n_locations=24] [image_size=256]
+#   the fresh test set: a single test split of reserved locations, the same for every seed (seed is not used)
 defaults:
   - _self_
   - dataset: palpation
@@ -7,7 +11,9 @@ defaults:
 
 task_name: generate
 out_dir: ???        # a new (or empty) folder; an existing dataset is never overwritten
-n_sequences: 25
+fresh_test: false   # true: write the fresh test set instead (n_locations, image_size, dataset)
+n_sequences: 30
 image_size: 256
-seed: 0
-splits: {train: 0.7, val: 0.1, test: 0.2}
+seed: 0             # data seed: sequence i is simulator seed seed * 100003 + i
+splits: {train: 0.7, val: 0.3}
+n_locations: 24     # fresh_test=true: how many reserved locations

@@ -1,4 +1,4 @@
-"""bench/tune_baselines.py on the tiny dataset with a two-setting grid per method."""
+"""bench/tune_baselines.py on the tiny dataset with a two-setting grid per family."""
 
 import importlib.util
 import sys
@@ -6,19 +6,24 @@ from pathlib import Path
 
 import pytest
 import torch
+import yaml
+from hydra.utils import instantiate
 
 from .conftest import save_registrar
 from .test_entry_points import TINY_PAIRS
 
 SCRIPT = Path(__file__).resolve().parents[1] / "bench" / "tune_baselines.py"
+FAMILIES = ("dis", "farneback", "classical_chain")
 
 
 @pytest.fixture
 def tune(monkeypatch):
     spec = importlib.util.spec_from_file_location("tune_baselines", SCRIPT)
     module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "tune_baselines", module)  # as importlib's recipe: dataclasses look it up
     spec.loader.exec_module(module)
-    monkeypatch.setattr(module, "GRIDS", {"dis": {"finest_scale": [0, 3]}, "farneback": {"winsize": [5, 21]}})
+    monkeypatch.setattr(module, "GRIDS", {"dis": {"finest_scale": [0, 3]}, "farneback": {"winsize": [5, 21]},
+                                          "classical_chain": {"refinement_alpha": [1.0, 80.0]}})
 
     def run(*argv):
         monkeypatch.setattr(sys, "argv", ["tune_baselines.py", *argv])
@@ -27,27 +32,43 @@ def tune(monkeypatch):
     return run
 
 
-def _rows(markdown: str, method: str) -> tuple[str, list[tuple[str, float]]]:
-    """The section of ``method``: the setting it names as tuned, and its rows (setting, EPE) in order."""
-    section = markdown.split(f"### {method}")[1].split("###")[0]
-    tuned = section.split("Tuned: ")[1].split(".\n")[0]
-    rows = [line.split("|")[1:3] for line in section.splitlines() if line.startswith(f"| {method} (")]
-    return tuned, [(name.strip(), float(epe)) for name, epe in rows]
+def _section(markdown: str, family: str) -> tuple[str, str, float, list[tuple[str, float, float]]]:
+    """The section of ``family``: the settings it names as chosen by EPE and by the criterion, the rank
+    correlation, and its rows (setting, EPE, criterion) in order."""
+    section = markdown.split(f"### {family}\n")[1].split("###")[0]
+    by_epe = section.split("By EPE: ")[1].split(".\n")[0]
+    by_criterion = section.split("By criterion: ")[1].split(".\n")[0]
+    rho = float(section.split("settings: ")[1].split(".\n")[0])
+    rows = [line.split("|")[1:4] for line in section.splitlines() if line.startswith(f"| {family} (")]
+    return by_epe, by_criterion, rho, [(name.strip(), float(epe), float(score)) for name, epe, score in rows]
 
 
-def test_tuning_picks_the_lowest_validation_error(tune, tiny_dataset, tmp_path):
+def test_tuning_reports_the_choice_by_epe_and_by_the_criterion(tune, tiny_dataset, tmp_path):
     out = tmp_path / "tuned"
-    tune("--methods", "dis", "farneback", "--val-forces", "6", "10", "--out", str(out), f"data.root={tiny_dataset}", TINY_PAIRS)
+    tune("--methods", *FAMILIES, "--val-forces", "6", "10", "--out", str(out), f"data.root={tiny_dataset}", TINY_PAIRS)
     validation = (out / "validation.md").read_text()
-    for method in ("dis", "farneback"):
-        tuned, rows = _rows(validation, method)
-        epes = [epe for _, epe in rows]
-        assert len(rows) == 3 and epes == sorted(epes)  # two grid settings and the default, best first
-        assert tuned == rows[0][0]
+    chosen = yaml.safe_load((out / "chosen_settings.yaml").read_text())
+    assert list(chosen) == list(FAMILIES)
+    for family in FAMILIES:
+        by_epe, by_criterion, rho, rows = _section(validation, family)
+        assert len(rows) == 3 and [e for _, e, _ in rows] == sorted(e for _, e, _ in rows)  # 2 settings + default, best first
+        grid = [r for r in rows if "(default)" not in r[0]]
+        assert by_epe == min(grid, key=lambda r: r[1])[0] and by_criterion == max(grid, key=lambda r: r[2])[0]
+        assert -1.0 <= rho <= 1.0
+        assert f"| {family} | {by_epe} | " in validation.split("###")[0]  # the choices table above the sections
+        for which, name in (("by_epe", by_epe), ("by_criterion", by_criterion)):
+            net = instantiate(chosen[family][which])  # a `net:` entry of a model config, as written
+            argument, value = name.split("(")[1].rstrip(")").split("=")
+            stage = net.stages[-1] if family == "classical_chain" else net
+            key = "alpha" if family == "classical_chain" else argument
+            assert stage.config[key] == yaml.safe_load(value)
+    assert len(instantiate(chosen["classical_chain"]["by_epe"]).stages) == 3
     test = (out / "test.md").read_text()
-    for row in ("dis (default)", "dis tuned", "farneback (default)", "farneback tuned"):
-        assert f"| {row} | pairs_2N_10N |" in test
-    assert (out / "validation_pareto.png").stat().st_size > 0
+    for family in FAMILIES:
+        for row in (f"{family} (default)", f"{family} by EPE", f"{family} by criterion"):
+            assert f"| {row} | pairs_2N_10N |" in test
+    assert "EPE mm" in test and "EPE px: location median" in test and "worst location" in test
+    assert (out / "validation_criterion.png").stat().st_size > 0 and (out / "validation_pareto.png").stat().st_size > 0
 
 
 def test_existing_output_folder_is_left_alone(tune, tiny_dataset, tmp_path):

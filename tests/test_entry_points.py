@@ -33,8 +33,31 @@ def test_configs_compose_with_defaults(name, tmp_path):
     cfg = _compose(name, overrides, tmp_path)
     assert cfg.paths.data_dir.endswith("data")
     if name != "generate":
-        assert cfg.data.default_root.endswith("phantom_palpation_n30_256px_seed0")
+        from hydra.utils import instantiate
+
+        from usflow.sim import SIMULATOR_VERSION
+
+        dm = instantiate(cfg.data)  # names its folders; generates nothing until prepare_data
+        assert dm.default_root.name == f"phantom_v{SIMULATOR_VERSION}_palpation_n30_256px_seed0"
+        assert dm.fresh_test_root.name == f"phantom_v{SIMULATOR_VERSION}_palpation_fresh_test_n24_256px"
         assert cfg.data.default_dataset.kind == "palpation"
+
+
+def test_data_seed_changes_the_data_and_the_training_seed_does_not(tmp_path):
+    from hydra.utils import instantiate
+
+    def data(*overrides):
+        dm = instantiate(_compose("train", list(overrides), tmp_path).data)
+        return dm.default_root.name, dm.default_dataset["seed"], dm.fresh_test_root
+
+    base = data()
+    assert base[1] == 0 and data("seed=7") == base  # the training seed leaves the data alone
+    name, seed, fresh = data("data.seed=3")
+    assert name.endswith("_seed3") and seed == 3 and name != base[0]
+    assert fresh == base[2]  # one fresh test set for every data seed
+    assert data("data=scanning_pairs", "data.seed=3")[0].endswith("scanning_n30_256px_seed3")
+    custom = tmp_path / "my_default"
+    assert instantiate(_compose("train", [f"data.default_root={custom}"], tmp_path).data).data_root == custom
 
 
 @pytest.mark.parametrize("data", ["palpation_pairs", "scanning_pairs", "palpation_sequences", "segmentation"])
@@ -49,15 +72,32 @@ def test_every_datamodule_config_instantiates(data, tmp_path):
 def test_default_phantom_dataset_from_the_composed_config(tmp_path):
     from hydra.utils import instantiate
 
+    from usflow.sim import SIMULATOR_VERSION
+
     overrides = [
-        f"paths.data_dir={tmp_path}", "data.default_dataset.n_sequences=3", "data.default_dataset.image_size=64",
-        "data.default_dataset.sequence_kwargs.n_frames=3",
+        f"paths.data_dir={tmp_path}", "data.default_dataset.n_sequences=2", "data.default_dataset.image_size=64",
+        "data.default_dataset.sequence_kwargs.n_frames=3", "data.fresh_test_locations=2",
     ]
     dm = instantiate(_compose("train", overrides, tmp_path / "out").data)
     dm.setup()
-    root = tmp_path / "phantom_palpation_n3_64px_seed0"
-    assert (root / "dataset.json").is_file() and len(dm.dataset.split("test")) == 1
+    root = tmp_path / f"phantom_v{SIMULATOR_VERSION}_palpation_n2_64px_seed0"
+    fresh = tmp_path / f"phantom_v{SIMULATOR_VERSION}_palpation_fresh_test_n2_64px"
+    assert (root / "dataset.json").is_file() and (fresh / "dataset.json").is_file()
+    assert len(dm.split_sequences("train")) == 1 and len(dm.split_sequences("val")) == 1
+    assert [s.name for s in dm.split_sequences("test")] == ["palpation_fresh_0000", "palpation_fresh_0001"]
     assert dm.dataset.info.generator["sequence_kwargs"]["n_frames"] == 3
+    assert dm.test_dataset.info.generator["role"] == "fresh_test"
+
+
+def test_generate_writes_a_dataset_or_the_fresh_test_set(tmp_path):
+    from usflow.cli.generate import generate
+    from usflow.data.format import read_dataset
+
+    tiny = ["image_size=64", "dataset.sequence_kwargs.n_frames=3"]
+    mine = generate(_compose("generate", [f"out_dir={tmp_path / 'mine'}", "n_sequences=2", "seed=5", *tiny], tmp_path))
+    assert sorted(read_dataset(mine).sequences) == ["train", "val"] and read_dataset(mine).info.generator["seed"] == 5
+    fresh = generate(_compose("generate", [f"out_dir={tmp_path / 'fresh'}", "fresh_test=true", "n_locations=2", *tiny], tmp_path))
+    assert read_dataset(fresh).info.generator["role"] == "fresh_test" and len(read_dataset(fresh).split("test")) == 2
 
 
 def test_train_farneback_on_a_dataset_writes_table_and_figures(tiny_dataset, tmp_path):
@@ -88,7 +128,8 @@ def test_eval_compares_methods_in_one_table(tiny_dataset, tmp_path):
     cfg = _compose("eval", [f"data.root={tiny_dataset}", TINY_PAIRS, f"ckpt_path={weights}"], out)
     rows = evaluate(cfg)
     by = {(r["method"], r["pair_set"]): r for r in rows}
-    assert set(m for m, _ in by) == {"farneback", "dis", "dis_full_resolution", "demons", "identity", "uraft_us_guided2", "ground truth"}
+    assert set(m for m, _ in by) == {"farneback", "dis", "dis_full_resolution", "demons", "identity", "mean_field",
+                                     "classical_chain", "uraft_us_guided2", "ground truth"}
     assert by[("uraft_us_guided2", "pairs_2N_10N")]["epe"] < by[("identity", "pairs_2N_10N")]["epe"]
     assert by[("ground truth", "pairs_2N_10N")]["epe"] == 0.0
     assert 0 < by[("dis", "pairs_2N_10N")]["f_ssim"] <= 1
@@ -96,6 +137,7 @@ def test_eval_compares_methods_in_one_table(tiny_dataset, tmp_path):
     assert by[("farneback", "pairs_2N_10N")]["epe"] < by[("identity", "pairs_2N_10N")]["epe"]
     assert by[("farneback", "pairs_2N_10N")]["ssim"] > by[("identity", "pairs_2N_10N")]["ssim"]
     assert (out / "registration.md").is_file() and (out / "registration.csv").is_file()
+    assert (out / "registration_differences.md").is_file()
 
 
 def test_eval_rejects_unknown_task(tmp_path):

@@ -1,4 +1,5 @@
-"""usflow: robotic ultrasound AI — registration, synthesis, segmentation and scanning.
+"""usflow: ultrasound registration research — U-RAFT, classical baselines and pipelines, the phantom
+simulator, the dataset format and robot scanning control (synthesis and segmentation are planned).
 
 Public API (short on purpose): registration (:func:`register`) and the flow convention (:mod:`usflow.flow`).
 """

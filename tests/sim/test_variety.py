@@ -115,7 +115,7 @@ def test_speckle_decorrelates_out_of_plane_as_the_beam_profile_predicts():
     extend in elevation (they do not decorrelate), so they are silenced here."""
     silent = {name: -200.0 for name in ("dermis_line_db", "fascia_db", "deep_fascia_db", "septa_db", "vein_wall_db",
                                         "artery_wall_db", "bone_db")}
-    config = dataclasses.replace(CONFIG, elevation_drift_mm_per_n=(0.0, 0.0), **silent)
+    config = dataclasses.replace(CONFIG, elevation_drift_mm_per_n=(0.0, 0.0), elevation_slab_mm=6.0, **silent)
     scene = PhantomScene(11, config)
     sigma = config.elevation_sigma_mm
     base = scene.echo(6.0, elevation_mm=0.0)

@@ -16,8 +16,12 @@ class Registrar(nn.Module, ABC):
 
     Inputs ``(B, 1, H, W)`` float in [0, 1]; output ``(B, 2, H, W)`` float32 in the project convention
     ``deformed(x) ≈ reference(x + flow(x))`` (:mod:`usflow.flow`). ``trainable`` says whether fitting
-    can change it.
+    can change it. ``conditions``: batch keys (e.g. ``("force_reference", "force_deformed")``) a method takes
+    besides the images, as keyword arguments of ``forward``; :class:`~usflow.tasks.registration.RegistrationTask`
+    passes them from each batch.
     """
+
+    conditions: tuple[str, ...] = ()
 
     @abstractmethod
     def forward(self, deformed: torch.Tensor, reference: torch.Tensor) -> torch.Tensor: ...

@@ -11,7 +11,8 @@ from omegaconf import DictConfig
 
 from usflow.cli.common import build_trainer, log
 from usflow.eval.metrics import registration_metrics
-from usflow.eval.tables import summarise, write_tables
+from usflow.eval.statistics import merge_seeds
+from usflow.eval.tables import DIFFERENCE_COLUMNS, difference_rows, summarise, write_tables
 from usflow.registration import load_registrar, read_checkpoint
 from usflow.tasks.registration import RegistrationTask
 
@@ -19,7 +20,8 @@ TASKS = ("registration",)
 
 
 def evaluate(cfg: DictConfig) -> list[dict]:
-    """Test each method of ``cfg.methods`` on ``cfg.data``'s test sets; write ``<task>.md/.csv``; return rows."""
+    """Test each method of ``cfg.methods`` on ``cfg.data``'s test sets; write ``<task>.md/.csv`` and
+    ``<task>_differences.md/.csv`` (:func:`write_results`); return the first table's rows."""
     if cfg.task not in TASKS:
         raise ValueError(f"task={cfg.task!r}: expected one of {', '.join(TASKS)}")
     L.seed_everything(cfg.seed, workers=True)
@@ -27,20 +29,43 @@ def evaluate(cfg: DictConfig) -> list[dict]:
     datamodule = instantiate(cfg.data)
     tasks = [instantiate(method_cfg) for method_cfg in cfg.methods.values()]
     tasks += [checkpoint_task(path, num_iters=cfg.get("ckpt_num_iters")) for path in _as_list(cfg.get("ckpt_path"))]
-    rows = []
+    results = {}  # method → pair set → metric → per-pair values
     for task in tasks:
         log.info("evaluating %s", task.name)
         trainer = build_trainer(cfg)
         trainer.test(task, datamodule=datamodule, ckpt_path=None, verbose=False)
-        rows += summarise(task.name, task.test_results)
-    rows += ground_truth_rows(datamodule)
-    md, _ = write_tables(rows, out_dir, cfg.task)
+        if task.name in results:
+            raise ValueError(f"methods: two methods are named {task.name!r}; expected distinct names (seeds: <name>_seed<k>)")
+        results[task.name] = task.test_results
+    return write_results(results, datamodule, out_dir, task=cfg.task, compare_to=cfg.get("compare_to"))
+
+
+def write_results(results: dict, datamodule, out_dir: Path, *, task: str, compare_to: str | None) -> list[dict]:
+    """The tables of ``results[method][pair_set][metric]`` (per-pair lists with ``sequence`` names):
+    ``<task>.md/.csv``, one row per method and pair set (the ground-truth row added, training seeds merged,
+    :func:`usflow.eval.statistics.merge_seeds`), and ``<task>_differences.md/.csv``, every method's EPE minus
+    ``compare_to``'s over locations (skipped when that method is absent). Prints both; returns the first's rows."""
+    spacing = dataset_pixel_spacing(datamodule)
+    rows = [row for name, values in results.items() for row in summarise(name, values, pixel_spacing_mm=spacing)]
+    rows = merge_seeds(rows + ground_truth_rows(datamodule, pixel_spacing_mm=spacing))
+    md, _ = write_tables(rows, out_dir, task)
     print(md.read_text())
+    if compare_to in results:
+        md, _ = write_tables(difference_rows(results, compare_to), out_dir, f"{task}_differences", DIFFERENCE_COLUMNS)
+        print(md.read_text())
+    else:
+        log.info("compare_to=%s: not among the methods, no differences table", compare_to)
     print(f"outputs written to: {out_dir}")
     return rows
 
 
-def ground_truth_rows(datamodule) -> list[dict]:
+def dataset_pixel_spacing(datamodule) -> float:
+    """The test split's pixel spacing (its ``dataset.json``), mm per px."""
+    datamodule.setup()
+    return float(datamodule.test_dataset.info.pixel_spacing_mm)
+
+
+def ground_truth_rows(datamodule, *, pixel_spacing_mm: float | None = None) -> list[dict]:
     """The "ground truth" row: metrics of the true flow itself — the ceiling of SSIM / IoU that
     speckle decorrelation and out-of-plane motion leave (EPE 0 by definition). Empty without flows."""
     results = {}
@@ -51,8 +76,9 @@ def ground_truth_rows(datamodule) -> list[dict]:
                 return []
             for key, v in registration_metrics(batch, batch["flow"]).items():
                 values[key].extend(v.tolist())
+            values["sequence"].extend(batch["sequence"])
         results[name] = dict(values)
-    return summarise("ground truth", results)
+    return summarise("ground truth", results, pixel_spacing_mm=pixel_spacing_mm)
 
 
 def checkpoint_task(path: str, *, num_iters: int | None = None) -> RegistrationTask:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from abc import ABC, abstractmethod
 from pathlib import Path
 
@@ -10,51 +11,108 @@ from omegaconf import OmegaConf
 from torch.utils.data import DataLoader, Dataset
 
 from usflow.data.datasets import ForcePairDataset, ForceSequenceDataset, PairSpec, SegmentationDataset
-from usflow.data.format import UltrasoundDataset, read_dataset
-from usflow.data.generate import ensure_dataset
+from usflow.data.format import SequenceInfo, UltrasoundDataset, read_dataset
+from usflow.data.generate import (
+    default_dataset_name,
+    fresh_test_set_name,
+    generate_dataset,
+    generate_fresh_test_set,
+    is_simulated,
+    recorded_simulator_version,
+)
 from usflow.data.synthetic import SyntheticWarpDataset, WarpDistribution
+from usflow.sim import SIMULATOR_VERSION
+
+log = logging.getLogger(__name__)
 
 
 class UltrasoundDataModule(L.LightningDataModule, ABC):
-    """Shared part: where the data is, and loaders. Subclasses say which dataset each split becomes.
+    """Shared part: where each split's data is, and loaders. Subclasses say which dataset each split becomes.
 
-    ``root``: a dataset folder in the usflow format. ``None`` means the phantom default: generated
-    once under ``default_root`` with ``default_dataset`` (kwargs of
-    :func:`usflow.data.generate.generate_dataset`), then reused.
+    Where the splits come from (the benchmark's data protocol, :mod:`usflow.data.generate`):
+
+    - ``root`` set: a dataset folder in the usflow format gives train, val and test (``test_root``, when
+      set, gives the test split instead).
+    - ``root`` ``None``: the phantom default. Train and val come from ``default_root`` (``None``:
+      ``<data_dir>/phantom_v<simulator version>_<kind>_n<n>_<size>px_seed<seed>``), simulated once with
+      ``default_dataset`` (kwargs of :func:`~usflow.data.generate.generate_dataset`) at the data ``seed``.
+      Test comes from the fresh test set at ``fresh_test_root`` (``None``:
+      ``<data_dir>/phantom_v<version>_<kind>_fresh_test_n<n>_<size>px``): ``fresh_test_locations`` reserved
+      locations of the same kind, size and sequence kwargs, one set for every data seed, simulated once
+      (:func:`~usflow.data.generate.generate_fresh_test_set`); or from ``test_root`` when set.
+
+    The data ``seed`` fixes the benchmark's data; the training seed (``train.py seed=``) does not touch it.
+    Every choice (hyper-parameters, checkpoints, stages) is made on the val split; the test split, the fresh
+    test set above all, is only reported, never used for a choice.
     """
 
     def __init__(
         self,
         root: str | None = None,
         *,
-        default_root: str = "data/phantom_palpation",
+        seed: int = 0,
+        data_dir: str = "data",
+        default_root: str | None = None,
         default_dataset: dict | None = None,
+        fresh_test_root: str | None = None,
+        fresh_test_locations: int = 24,
+        test_root: str | None = None,
         batch_size: int = 4,
         num_workers: int = 0,
     ):
         super().__init__()
+        default_dataset = _plain(default_dataset or {})
+        if "seed" in default_dataset:
+            raise ValueError("default_dataset: has a 'seed'; set the data seed with seed= (data.seed) instead")
         self.root = root
-        self.default_root = default_root
-        self.default_dataset = _plain(default_dataset or {})
+        self.test_root = test_root
+        self.default_dataset = {**default_dataset, "seed": seed}
+        self.default_root = Path(default_root or Path(data_dir) / default_dataset_name(**self.default_dataset))
+        shared = {k: v for k, v in self.default_dataset.items() if k in ("kind", "image_size", "sequence_kwargs")}
+        self.fresh_test = {**shared, "n_locations": fresh_test_locations}  # generate_fresh_test_set kwargs
+        self.fresh_test_root = Path(fresh_test_root or Path(data_dir) / fresh_test_set_name(**self.fresh_test))
         self.batch_size = batch_size
         self.num_workers = num_workers
-        self.dataset: UltrasoundDataset | None = None
+        self.dataset: UltrasoundDataset | None = None  # train and val (and test when it comes from root)
+        self.test_dataset: UltrasoundDataset | None = None  # where the test split comes from
         self._splits: dict[str, Dataset] = {}
 
     @property
     def data_root(self) -> Path:
-        return Path(self.root) if self.root is not None else Path(self.default_root)
+        """The folder of the train and val splits."""
+        return Path(self.root) if self.root is not None else self.default_root
+
+    @property
+    def test_data_root(self) -> Path:
+        """The folder of the test split: ``test_root``, else ``root``, else the fresh test set."""
+        if self.test_root is not None:
+            return Path(self.test_root)
+        return Path(self.root) if self.root is not None else self.fresh_test_root
 
     def prepare_data(self) -> None:
+        for key, folder in (("data.root", self.root), ("data.test_root", self.test_root)):
+            if folder is not None and not Path(folder).is_dir():
+                raise FileNotFoundError(f"{key}={folder}: no such folder (expected a usflow dataset)")
         if self.root is None:
-            ensure_dataset(self.default_root, **self.default_dataset)
-        elif not Path(self.root).is_dir():
-            raise FileNotFoundError(f"data.root={self.root}: no such folder (expected a usflow dataset)")
+            generate_dataset(self.default_root, reuse=True, **self.default_dataset)
+        if self.root is None and self.test_root is None:
+            generate_fresh_test_set(self.fresh_test_root, reuse=True, **self.fresh_test)
 
     def setup(self, stage: str | None = None) -> None:
         if self.dataset is None:
             self.prepare_data()
-            self.dataset = read_dataset(self.data_root)
+            self.dataset = _read(self.data_root)
+            same = self.test_data_root == self.data_root
+            self.test_dataset = self.dataset if same else _read(self.test_data_root)
+            log.info("data: train and val from %s, test from %s", self.data_root, self.test_data_root)
+            if "test" not in self.test_dataset.sequences:
+                log.warning("%s: no test split; testing needs data.test_root=DIR (e.g. a fresh test set, "
+                            "generate.py fresh_test=true)", self.test_data_root)
+
+    def split_sequences(self, split: str) -> list[SequenceInfo]:
+        """The sequences of ``split`` ("train", "val", "test"), each from its own folder (see the class)."""
+        self.setup()
+        return (self.test_dataset if split == "test" else self.dataset).split(split)
 
     def split_dataset(self, split: str) -> Dataset:
         """The dataset of ``split`` ("train", "val", "test"), built once."""
@@ -65,7 +123,7 @@ class UltrasoundDataModule(L.LightningDataModule, ABC):
 
     @abstractmethod
     def build(self, split: str) -> Dataset:
-        """The dataset of one split, from ``self.dataset`` (already read and validated)."""
+        """The dataset of one split, from :meth:`split_sequences` (already read and validated)."""
 
     def _loader(self, dataset: Dataset, shuffle: bool) -> DataLoader:
         return DataLoader(
@@ -119,11 +177,10 @@ class RegistrationDataModule(UltrasoundDataModule):
     def build(self, split: str) -> Dataset:
         spec = {"train": self.train_spec, "val": self.val_spec}[split]
         crop = self.train_crop if split == "train" else None
-        return ForcePairDataset(self.dataset.split(split), spec, feature_radius=self.feature_radius, crop_size=crop)
+        return ForcePairDataset(self.split_sequences(split), spec, feature_radius=self.feature_radius, crop_size=crop)
 
     def test_dataloader(self) -> list[DataLoader]:
-        self.setup()
-        test = self.dataset.split("test")
+        test = self.split_sequences("test")
         return [
             self._loader(ForcePairDataset(test, spec, feature_radius=self.feature_radius), shuffle=False)
             for spec in self.test_specs.values()
@@ -147,7 +204,7 @@ class SyntheticWarpDataModule(RegistrationDataModule):
         if split != "train":
             return super().build(split)
         return SyntheticWarpDataset(
-            self.dataset.split("train"),
+            self.split_sequences("train"),
             length=self.train_length,
             crop_size=self.train_crop,
             distribution=self.distribution,
@@ -166,14 +223,25 @@ class ForceSequenceDataModule(UltrasoundDataModule):
 
     def build(self, split: str) -> Dataset:
         window = self.train_window if split == "train" else self.eval_window
-        return ForceSequenceDataset(self.dataset.split(split), **window)
+        return ForceSequenceDataset(self.split_sequences(split), **window)
 
 
 class SegmentationDataModule(UltrasoundDataModule):
     """Image / vessel-mask samples (U-Net)."""
 
     def build(self, split: str) -> Dataset:
-        return SegmentationDataset(self.dataset.split(split))
+        return SegmentationDataset(self.split_sequences(split))
+
+
+def _read(root: Path) -> UltrasoundDataset:
+    """Read a dataset; one warning line when it was simulated by another simulator version (still used)."""
+    dataset = read_dataset(root)
+    version = recorded_simulator_version(dataset.info)
+    if is_simulated(dataset.info) and version != SIMULATOR_VERSION:
+        recorded = "1 (none recorded)" if version is None else version
+        log.warning("%s: simulated by simulator version %s, this usflow simulates version %d; using it as given",
+                    root, recorded, SIMULATOR_VERSION)
+    return dataset
 
 
 def _plain(cfg) -> dict:

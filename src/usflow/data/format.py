@@ -174,6 +174,11 @@ def read_dataset(root: str | Path) -> UltrasoundDataset:
     return UltrasoundDataset(root=root, info=info, sequences=sequences)
 
 
+def read_dataset_info(root: str | Path) -> DatasetInfo:
+    """Read and validate ``<root>/dataset.json`` alone (no sequences)."""
+    return _read_info(Path(root) / "dataset.json")
+
+
 def _read_info(path: Path) -> DatasetInfo:
     if not path.is_file():
         raise DatasetFormatError(f"{path}: missing (expected image_size and pixel_spacing_mm)")

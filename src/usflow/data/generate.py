@@ -1,19 +1,37 @@
-"""Write phantom-simulator datasets in the usflow format (``generate.py`` and the default dataset)."""
+"""Write phantom-simulator datasets in the usflow format (``generate.py`` and the default datasets).
+
+The benchmark's data protocol:
+
+- A dataset of data seed ``seed`` simulates its sequence ``i`` (one location: one anatomy) with simulator
+  seed ``seed * SEED_STRIDE + i``. Its ``train`` split fits models and its ``val`` split is where every
+  choice (hyper-parameters, checkpoints, stages) is made.
+- The **fresh test set** simulates its location ``i`` with seed ``FRESH_TEST_SEED_BASE + i``, a range no
+  dataset may reach (:func:`generate_dataset` refuses such seeds), so it is the same set for every data
+  seed and shares no location with any train or val split. It is only ever tested on, never used for a choice.
+- Every dataset records the :data:`~usflow.sim.SIMULATOR_VERSION` that rendered it; the default folders carry
+  it in their names and a default folder that records another version is refused, never reused.
+"""
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import logging
 import shutil
+from numbers import Integral
 from pathlib import Path
 
 from tqdm.auto import tqdm
 
-from usflow.data.format import DatasetInfo, write_dataset_info, write_sequence
+from usflow.data.format import DatasetInfo, read_dataset_info, write_dataset_info, write_sequence
+from usflow.sim import SIMULATOR_VERSION, PhantomConfig, simulate_palpation, simulate_scanning
 
 log = logging.getLogger(__name__)
 
 KINDS = ("palpation", "scanning")
+GENERATOR_NAME = "usflow.sim"
+SEED_STRIDE = 100003  # simulator seeds per data seed
+FRESH_TEST_SEED_BASE = 1_000_000_000  # simulator seeds from here on are reserved for the fresh test set
 
 
 def split_counts(n_sequences: int, fractions: dict[str, float]) -> dict[str, int]:
@@ -29,59 +47,178 @@ def split_counts(n_sequences: int, fractions: dict[str, float]) -> dict[str, int
     return counts
 
 
+def sequence_seeds(seed: int, n_sequences: int) -> range:
+    """Simulator seeds of a dataset's sequences; refuses a ``seed`` that would reach the reserved range."""
+    if not isinstance(seed, Integral) or isinstance(seed, bool) or seed < 0:
+        raise ValueError(f"seed={seed!r}: expected a non-negative int")
+    seeds = range(seed * SEED_STRIDE, seed * SEED_STRIDE + n_sequences)
+    if seeds.stop > FRESH_TEST_SEED_BASE:
+        largest = (FRESH_TEST_SEED_BASE - n_sequences) // SEED_STRIDE
+        raise ValueError(
+            f"seed={seed}: its simulator seeds reach the fresh test set's reserved range "
+            f"(≥ {FRESH_TEST_SEED_BASE}); expected seed ≤ {largest} for n_sequences={n_sequences}"
+        )
+    return seeds
+
+
+def fresh_test_seeds(n_locations: int) -> range:
+    """Simulator seeds of the fresh test set's locations (the reserved range; one set for every data seed)."""
+    if not isinstance(n_locations, Integral) or isinstance(n_locations, bool) or n_locations < 1:
+        raise ValueError(f"n_locations={n_locations!r}: expected an int ≥ 1")
+    return range(FRESH_TEST_SEED_BASE, FRESH_TEST_SEED_BASE + n_locations)
+
+
+def default_dataset_name(*, kind: str = "palpation", n_sequences: int = 30, image_size: int = 256, seed: int = 0, **_) -> str:
+    """Folder name of a default dataset (:func:`generate_dataset` kwargs; the others do not enter it)."""
+    return f"phantom_v{SIMULATOR_VERSION}_{kind}_n{n_sequences}_{image_size}px_seed{seed}"
+
+
+def fresh_test_set_name(*, kind: str = "palpation", n_locations: int = 24, image_size: int = 256, **_) -> str:
+    """Folder name of a default fresh test set (:func:`generate_fresh_test_set` kwargs; no data seed: it is
+    the same for all)."""
+    return f"phantom_v{SIMULATOR_VERSION}_{kind}_fresh_test_n{n_locations}_{image_size}px"
+
+
+@dataclasses.dataclass(frozen=True)
+class _Plan:
+    """What to simulate: ``sequences`` as (split, folder name, simulator seed), and what dataset.json records."""
+
+    kind: str
+    image_size: int
+    sequence_kwargs: dict
+    sequences: list[tuple[str, str, int]]
+    record: dict  # generator entries that identify the dataset (checked when a default folder is reused)
+
+
 def generate_dataset(
     out_dir: str | Path,
     *,
     kind: str = "palpation",
-    n_sequences: int = 25,
+    n_sequences: int = 30,
     image_size: int = 256,
     seed: int = 0,
     splits: dict[str, float] | None = None,
     sequence_kwargs: dict | None = None,
+    reuse: bool = False,
     progress: bool = True,
 ) -> Path:
-    """Simulate ``n_sequences`` locations and write them under ``out_dir``.
+    """Simulate ``n_sequences`` locations of data seed ``seed`` and write them under ``out_dir``.
 
-    Each sequence ``i`` uses simulator seed ``seed * 100003 + i`` (one anatomy per location), so the
-    dataset is reproducible from ``seed``. ``out_dir`` must not exist or be empty: nothing is
-    overwritten. The dataset is written to ``<out_dir>.partial`` and renamed when complete, so an
-    interrupted run never leaves a half dataset that looks whole. Returns ``out_dir``.
+    Sequence ``i`` uses simulator seed ``seed * SEED_STRIDE + i`` (one anatomy per location), so the dataset
+    is reproducible from ``seed``; seeds that would reach ``FRESH_TEST_SEED_BASE`` are refused. ``splits``:
+    fractions by split name (default ``{"train": 0.7, "val": 0.3}``: the benchmark's test split is the fresh
+    test set, :func:`generate_fresh_test_set`; a ``"test"`` fraction adds one of this seed's locations).
+    ``out_dir`` must not exist or be empty: nothing is overwritten. With ``reuse``, a dataset already in
+    ``out_dir`` is returned if its dataset.json records this very dataset (simulator version, kind, seed,
+    splits, sequence kwargs, image size), else refused. Returns ``out_dir``.
     """
-    from usflow.sim import PhantomConfig, simulate_palpation, simulate_scanning
+    counts = split_counts(n_sequences, splits or {"train": 0.7, "val": 0.3})
+    seeds = sequence_seeds(seed, n_sequences)
+    split_of = [split for split, n in counts.items() for _ in range(n)]
+    plan = _Plan(
+        kind=kind,
+        image_size=image_size,
+        sequence_kwargs=sequence_kwargs or {},
+        sequences=[(split, f"{kind}_{i:04d}", s) for i, (split, s) in enumerate(zip(split_of, seeds))],
+        record={"seed": seed, "n_sequences": n_sequences, "splits": counts, "seed_range": [seeds.start, seeds.stop]},
+    )
+    return _write_or_reuse(Path(out_dir), plan, reuse=reuse, progress=progress)
 
-    if kind not in KINDS:
-        raise ValueError(f"kind={kind!r}: expected one of {', '.join(KINDS)}")
-    out_dir = Path(out_dir)
+
+def generate_fresh_test_set(
+    out_dir: str | Path,
+    *,
+    kind: str = "palpation",
+    n_locations: int = 24,
+    image_size: int = 256,
+    sequence_kwargs: dict | None = None,
+    reuse: bool = False,
+    progress: bool = True,
+) -> Path:
+    """Simulate the fresh test set: ``n_locations`` reserved locations in a single ``test`` split.
+
+    Location ``i`` uses simulator seed ``FRESH_TEST_SEED_BASE + i``, a range no train/val dataset can use,
+    so the set is the same for every data seed: the benchmark's one test set. It is for reporting only;
+    no choice (hyper-parameters, checkpoints, stages) may be made on it: those are made on validation.
+    dataset.json records ``"role": "fresh_test"`` and ``"seed_range"`` ``[start, stop)``. ``out_dir`` and
+    ``reuse`` as in :func:`generate_dataset`. Returns ``out_dir``.
+    """
+    seeds = fresh_test_seeds(n_locations)
+    plan = _Plan(
+        kind=kind,
+        image_size=image_size,
+        sequence_kwargs=sequence_kwargs or {},
+        sequences=[("test", f"{kind}_fresh_{i:04d}", s) for i, s in enumerate(seeds)],
+        record={"role": "fresh_test", "n_locations": n_locations, "splits": {"test": n_locations},
+                "seed_range": [seeds.start, seeds.stop]},
+    )
+    return _write_or_reuse(Path(out_dir), plan, reuse=reuse, progress=progress)
+
+
+def is_simulated(info: DatasetInfo) -> bool:
+    """Whether a dataset was written by this generator (as opposed to real or other data)."""
+    return isinstance(info.generator, dict) and info.generator.get("name") == GENERATOR_NAME
+
+
+def recorded_simulator_version(info: DatasetInfo) -> int | None:
+    """The simulator version a generated dataset records (``None``: written before versions were recorded)."""
+    return (info.generator or {}).get("simulator_version")
+
+
+def _generator(plan: _Plan, config: PhantomConfig) -> dict:
+    """dataset.json's ``generator`` entry for ``plan``."""
+    return {
+        "name": GENERATOR_NAME,
+        "simulator_version": SIMULATOR_VERSION,
+        "kind": plan.kind,
+        **plan.record,
+        "sequence_kwargs": plan.sequence_kwargs,
+        "config": dataclasses.asdict(config),
+    }
+
+
+def _write_or_reuse(out_dir: Path, plan: _Plan, *, reuse: bool, progress: bool) -> Path:
+    if plan.kind not in KINDS:
+        raise ValueError(f"kind={plan.kind!r}: expected one of {', '.join(KINDS)}")
+    if reuse and (out_dir / "dataset.json").is_file():
+        _check_reusable(out_dir, plan)
+        return out_dir
     if out_dir.exists() and any(out_dir.iterdir()):
         raise FileExistsError(f"out_dir={out_dir}: exists and is not empty; choose a new folder")
-    counts = split_counts(n_sequences, splits or {"train": 0.72, "val": 0.12, "test": 0.16})
-    simulate = simulate_palpation if kind == "palpation" else simulate_scanning
-    config = PhantomConfig(image_size=image_size)
+    if reuse:
+        log.info("no dataset at %s: simulating %d %s locations (first use)", out_dir, len(plan.sequences), plan.kind)
+    return _write(out_dir, plan, progress=progress)
+
+
+def _check_reusable(root: Path, plan: _Plan) -> None:
+    """Refuse (one line) a dataset in ``root`` that is not the one ``plan`` would write; never delete it."""
+    info = read_dataset_info(root)
+    recorded = info.generator if isinstance(info.generator, dict) else {}
+    expected = _generator(plan, PhantomConfig(image_size=plan.image_size))
+    expected.pop("config")  # the simulator version stands for the simulator's parameters
+    for key, value in {**expected, "image_size": [plan.image_size] * 2}.items():
+        have = list(info.image_size) if key == "image_size" else recorded.get(key)
+        if json.loads(json.dumps(have)) != json.loads(json.dumps(value)):
+            raise FileExistsError(
+                f"{root}: its dataset.json records {key}={have!r}, this default needs {key}={value!r}; "
+                "move the folder away or choose another (it is never reused or deleted)"
+            )
+
+
+def _write(out_dir: Path, plan: _Plan, *, progress: bool) -> Path:
+    """Simulate ``plan`` into ``<out_dir>.partial``, renamed to ``out_dir`` when complete (an interrupted
+    run never leaves a half dataset that looks whole)."""
+    simulate = simulate_palpation if plan.kind == "palpation" else simulate_scanning
+    config = PhantomConfig(image_size=plan.image_size)
     partial = out_dir.with_name(out_dir.name + ".partial")
     shutil.rmtree(partial, ignore_errors=True)
-    write_dataset_info(
-        partial,
-        DatasetInfo(
-            image_size=(image_size, image_size),
-            pixel_spacing_mm=config.pixel_spacing_mm,
-            generator={
-                "name": "usflow.sim",
-                "kind": kind,
-                "seed": seed,
-                "n_sequences": n_sequences,
-                "splits": counts,
-                "sequence_kwargs": sequence_kwargs or {},
-                "config": dataclasses.asdict(config),
-            },
-        ),
-    )
-    names = [(split, k) for split, n in counts.items() for k in range(n)]
-    bar = tqdm(names, desc=f"simulating {kind} dataset", unit="seq", disable=not progress)
-    for index, (split, _) in enumerate(bar):
-        sequence = simulate(seed * 100003 + index, config, **(sequence_kwargs or {}))
-        frames = sequence.frames
+    info = DatasetInfo((plan.image_size, plan.image_size), config.pixel_spacing_mm, _generator(plan, config))
+    write_dataset_info(partial, info)
+    bar = tqdm(plan.sequences, desc=f"simulating {out_dir.name}", unit="seq", disable=not progress)
+    for split, name, seed in bar:
+        frames = simulate(seed, config, **plan.sequence_kwargs).frames
         write_sequence(
-            partial / split / f"{kind}_{index:04d}",
+            partial / split / name,
             [f.image for f in frames],
             [float(f.force_n) for f in frames],
             time_s=[float(f.time_s) for f in frames],
@@ -90,17 +227,7 @@ def generate_dataset(
             flows=[f.flow for f in frames],
         )
     if out_dir.exists():
-        out_dir.rmdir()  # empty, checked above
+        out_dir.rmdir()  # empty, checked by the caller
     partial.rename(out_dir)
-    log.info("wrote %d %s sequences (%s) to %s", n_sequences, kind, counts, out_dir)
+    log.info("wrote %d %s sequences (%s) to %s", len(plan.sequences), plan.kind, plan.record["splits"], out_dir)
     return out_dir
-
-
-def ensure_dataset(root: str | Path, **generate_kwargs) -> Path:
-    """Return ``root`` if it holds a dataset, else generate one there (the phantom default on first use)."""
-    root = Path(root)
-    if (root / "dataset.json").is_file():
-        return root
-    log.info("no dataset at %s: generating the phantom default (%s)", root, generate_kwargs)
-    return generate_dataset(root, **generate_kwargs)
-

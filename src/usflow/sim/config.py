@@ -82,7 +82,7 @@ class PhantomConfig:
     lateral_fwhm_focus_mm: float = 0.7  # narrowest lateral FWHM, at the focus
     rayleigh_range_mm: float = 30.0  # dynamic receive focusing keeps the beam narrow: 0.78 mm at 0 and 40 mm
     elevation_fwhm_mm: float = 1.5  # pulse-echo elevational FWHM (Notes: the beam is 1-2 mm thick), all depths
-    elevation_slab_mm: float = 5.0  # thickness of the scatterer slab around the imaging plane
+    elevation_slab_mm: float = 4.0  # thickness of the scatterer slab around the imaging plane
     tgc_db_cm_mhz: float = 0.5  # time-gain compensation for the mean soft-tissue attenuation
     dynamic_range_db: float = 55.0  # log compression of 55 dB onto 0-255
     tissue_level_db: float = -33.0  # muscle speckle RMS relative to white (grey level 102)
@@ -130,7 +130,7 @@ class PhantomConfig:
     friction: tuple[float, float] = (0.05, 0.4)  # gel-coupled skin-probe friction coefficient
     lateral_bulge: tuple[float, float] = (0.2, 0.45)  # in-plane share of the incompressible volume change
     palpation_x_mm: tuple[float, float] = (-20.0, 20.0)  # where the probe palpates the location
-    elevation_drift_mm_per_n: tuple[float, float] = (-0.025, 0.025)  # elevational slip of the probe per newton
+    elevation_drift_mm_per_n: tuple[float, float] = (-0.02, 0.02)  # elevational slip of the probe per newton
     max_force_n: float = 30.0  # render() accepts 0 .. max_force_n
 
     # --- anatomy of one random location ---
@@ -216,7 +216,7 @@ class PhantomConfig:
     def elevation_margin_mm(self) -> float:
         """Largest extra elevational offset of the probe (``render(elevation_mm=...)``) that the scatterer slab
         still fills: half the slab minus 2 beam σ (weight e⁻², 0.5 % of the echo energy beyond) minus the
-        largest force drift."""
+        largest force drift (0.09 mm by default: elevational offsets come from the drift)."""
         drift = max(map(abs, self.elevation_drift_mm_per_n)) * self.max_force_n
         return self.elevation_slab_mm / 2 - 2.0 * self.elevation_sigma_mm - drift
 

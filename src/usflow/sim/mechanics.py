@@ -186,14 +186,22 @@ def _node_grid(config: PhantomConfig) -> tuple[np.ndarray, np.ndarray]:
     return xi, y
 
 
+@lru_cache(maxsize=16)
+def _node_influence(config: PhantomConfig, width_mm: float, heel_toe: float) -> np.ndarray:
+    """``σ_zz / p̄`` (ny, nx) on the node grid of a probe face: the same for every force of a location."""
+    xi, y = _node_grid(config)
+    influence = boussinesq_influence(xi[None, :], y[:, None], width_mm, config.probe_elevation_mm, heel_toe)
+    influence.setflags(write=False)
+    return influence
+
+
 def compression_field(anatomy: Anatomy, config: PhantomConfig, location: Location, force_n: float,
                       probe_x_mm: float) -> CompressionField:
     """The compression map ``G`` for probe force ``force_n`` (N) at lateral probe position ``probe_x_mm``, in the
     probe frame of the location's tilted probe (node ``(xi, Y)`` sees body point ``(probe_x + xi − Y tan(tilt), Y)``)."""
     xi, y = _node_grid(config)
     h = _GRID_SPACING_MM
-    influence = boussinesq_influence(xi[None, :], y[:, None], location.probe_width_mm, config.probe_elevation_mm,
-                                     location.heel_toe)
+    influence = _node_influence(config, location.probe_width_mm, location.heel_toe)
     body_x = probe_x_mm + xi[None, :] - location.tilt_slope * y[:, None]
     labels = anatomy.labels(body_x, np.broadcast_to(y[:, None], influence.shape))
     modulus, stiffening = _elastic_tables(location)

@@ -1,7 +1,8 @@
 """Registration as a LightningModule: any :class:`~usflow.baselines.base.Registrar`, trained or not.
 
-Training needs a ``loss``: a module called as ``loss(net=net, batch=batch)`` returning a dict of
-scalar tensors with at least ``"loss"`` (the unsupervised losses of U-RAFT follow this contract).
+A net that names ``conditions`` (:class:`~usflow.baselines.base.Registrar`, e.g. the pair's forces) gets those
+batch entries as keyword arguments. Training needs a ``loss``: a module called as ``loss(net=net, batch=batch)``
+returning a dict of scalar tensors with at least ``"loss"`` (the unsupervised losses of U-RAFT follow this contract).
 Validation and test compute :func:`usflow.eval.metrics.registration_metrics` for every pair;
 test results per test set are kept in :attr:`RegistrationTask.test_results` for tables.
 """
@@ -24,7 +25,7 @@ from usflow.registration import registrar_record
 
 
 class RegistrationTask(L.LightningModule):
-    """``net(deformed, reference) → flow`` with metrics, logging and (optional) training."""
+    """``net(deformed, reference, **conditions) → flow`` with metrics, logging and (optional) training."""
 
     def __init__(
         self,
@@ -45,8 +46,16 @@ class RegistrationTask(L.LightningModule):
         self.test_results: dict[str, dict[str, list[float]]] = {}
         self._test_values: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
 
-    def forward(self, deformed: torch.Tensor, reference: torch.Tensor) -> torch.Tensor:
-        return self.net(deformed, reference)
+    def forward(self, deformed: torch.Tensor, reference: torch.Tensor, **conditions: torch.Tensor) -> torch.Tensor:
+        return self.net(deformed, reference, **conditions)
+
+    def register(self, batch: dict) -> torch.Tensor:
+        """The flow ``(B, 2, H, W)`` of a batch's pairs, with the batch entries the net's ``conditions`` name."""
+        missing = [k for k in self.net.conditions if k not in batch]
+        if missing:
+            raise ValueError(f"batch: model {self.name!r} ({type(self.net).__name__}) needs {missing[0]!r}, "
+                             f"which the batch lacks (it has {', '.join(sorted(batch))})")
+        return self(batch["deformed"], batch["reference"], **{k: batch[k] for k in self.net.conditions})
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
         """Record how to rebuild the network, so :func:`usflow.register` can load it without the config."""
@@ -79,7 +88,7 @@ class RegistrationTask(L.LightningModule):
     # -------------------------------------------------------------------------------- evaluation
 
     def validation_step(self, batch: dict, batch_idx: int) -> dict:
-        flow = self(batch["deformed"], batch["reference"])
+        flow = self.register(batch)
         metrics = registration_metrics(batch, flow)
         self.log_dict(
             {f"val/{k}": _nanmean(v) for k, v in metrics.items()}, prog_bar=True, batch_size=len(flow)
@@ -88,12 +97,13 @@ class RegistrationTask(L.LightningModule):
 
     def test_step(self, batch: dict, batch_idx: int, dataloader_idx: int = 0) -> dict:
         start = time.perf_counter()
-        flow = self(batch["deformed"], batch["reference"])
+        flow = self.register(batch)
         elapsed_ms = (time.perf_counter() - start) * 1000.0 / len(flow)
         values = self._test_values[self.test_set_name(dataloader_idx)]
         for key, v in registration_metrics(batch, flow).items():
             values[key].extend(v.detach().cpu().tolist())
         values["ms_per_pair"].extend([elapsed_ms] * len(flow))
+        values["sequence"].extend(batch["sequence"])
         return {"flow": flow}
 
     def on_test_epoch_start(self) -> None:
@@ -103,7 +113,8 @@ class RegistrationTask(L.LightningModule):
         self.test_results = {name: dict(values) for name, values in self._test_values.items()}
         for name, values in self.test_results.items():
             for key, v in values.items():
-                self.log(f"test/{name}/{key}", float(np.nanmean(v)), add_dataloader_idx=False)
+                if key != "sequence":  # the pairs' location names (per-location statistics), not a metric
+                    self.log(f"test/{name}/{key}", float(np.nanmean(v)), add_dataloader_idx=False)
 
     def test_set_name(self, dataloader_idx: int) -> str:
         """Name of a test dataloader: the datamodule's ``test_set_names`` entry, else ``test_<i>``."""
