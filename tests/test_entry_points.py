@@ -238,3 +238,13 @@ def test_a_uraft_loss_selects_uraft_unless_a_model_is_given(loss, tmp_path):
     cfg = _compose("train", [f"loss={loss}"], tmp_path)
     assert cfg.model.net._target_.endswith("RAFTRegistrar") and cfg.loss.kind == loss
     assert _compose("train", [f"loss={loss}", "model=dis"], tmp_path).model.net._target_.endswith("DISRegistrar")
+
+
+def test_weights_from_another_phantom_version_are_labelled(tmp_path):
+    """The shipped weights predate simulator versions (phantom v1): on v2 data their row says so."""
+    from usflow.cli.evaluate import checkpoint_task
+
+    weights = Path(CONFIGS).parent / "weights" / "uraft_us_guided2.pt"
+    assert checkpoint_task(str(weights), simulator_version=2).name == "uraft_us_guided2 (trained on phantom v1)"
+    assert checkpoint_task(str(weights), simulator_version=1).name == "uraft_us_guided2"
+    assert checkpoint_task(str(weights)).name == "uraft_us_guided2"  # real data: no version to compare

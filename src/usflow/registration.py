@@ -122,6 +122,7 @@ def export_weights(checkpoint: str | Path, out_path: str | Path) -> Path:
         "registrar": ckpt["registrar"],
         "state_dict": {k: v for k, v in ckpt["state_dict"].items() if k.startswith("net.")},
         "hyper_parameters": {"name": ckpt.get("hyper_parameters", {}).get("name", out_path.stem)},
+        **({"simulator_version": ckpt["simulator_version"]} if "simulator_version" in ckpt else {}),
     }
     out_path.parent.mkdir(parents=True, exist_ok=True)
     torch.save(slim, out_path)

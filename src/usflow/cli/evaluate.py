@@ -10,6 +10,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig
 
 from usflow.cli.common import build_trainer, log
+from usflow.data.generate import recorded_simulator_version
 from usflow.eval.metrics import registration_metrics
 from usflow.eval.statistics import merge_seeds
 from usflow.eval.tables import DIFFERENCE_COLUMNS, difference_rows, summarise, write_tables
@@ -28,7 +29,10 @@ def evaluate(cfg: DictConfig) -> list[dict]:
     out_dir = Path(cfg.paths.output_dir)
     datamodule = instantiate(cfg.data)
     tasks = [instantiate(method_cfg) for method_cfg in cfg.methods.values()]
-    tasks += [checkpoint_task(path, num_iters=cfg.get("ckpt_num_iters")) for path in _as_list(cfg.get("ckpt_path"))]
+    datamodule.setup()
+    version = recorded_simulator_version(datamodule.test_dataset.info)
+    tasks += [checkpoint_task(path, num_iters=cfg.get("ckpt_num_iters"), simulator_version=version)
+              for path in _as_list(cfg.get("ckpt_path"))]
     results = {}  # method → pair set → metric → per-pair values
     for task in tasks:
         log.info("evaluating %s", task.name)
@@ -81,10 +85,16 @@ def ground_truth_rows(datamodule, *, pixel_spacing_mm: float | None = None) -> l
     return summarise("ground truth", results, pixel_spacing_mm=pixel_spacing_mm)
 
 
-def checkpoint_task(path: str, *, num_iters: int | None = None) -> RegistrationTask:
+def checkpoint_task(path: str, *, num_iters: int | None = None, simulator_version: int | None = None) -> RegistrationTask:
     """A test-only task around the network of a training checkpoint, named as it was trained
-    (``num_iters``: RAFT iterations at test, ``None`` = as trained)."""
-    name = read_checkpoint(path).get("hyper_parameters", {}).get("name", Path(path).stem)
+    (``num_iters``: RAFT iterations at test, ``None`` = as trained). When the test data comes from simulator
+    ``simulator_version`` and the network was trained on another one (weights that record none predate the
+    versions: simulator 1), the name says so."""
+    ckpt = read_checkpoint(path)
+    name = ckpt.get("hyper_parameters", {}).get("name", Path(path).stem)
+    trained_on = ckpt.get("simulator_version", 1)
+    if simulator_version is not None and trained_on != simulator_version:
+        name = f"{name} (trained on phantom v{trained_on})"
     return RegistrationTask(load_registrar(path, num_iters=num_iters), name=name)
 
 

@@ -58,8 +58,13 @@ class RegistrationTask(L.LightningModule):
         return self(batch["deformed"], batch["reference"], **{k: batch[k] for k in self.net.conditions})
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
-        """Record how to rebuild the network, so :func:`usflow.register` can load it without the config."""
+        """Record how to rebuild the network, so :func:`usflow.register` can load it without the config, and the
+        simulator version of the phantom data it was trained on (none for real data)."""
         checkpoint["registrar"] = registrar_record(self.net)
+        dataset = getattr(self._trainer and self.trainer.datamodule, "dataset", None)
+        generator = dataset.info.generator if dataset is not None else None
+        if isinstance(generator, dict) and "simulator_version" in generator:
+            checkpoint["simulator_version"] = generator["simulator_version"]
 
     # ---------------------------------------------------------------------------------- training
 
