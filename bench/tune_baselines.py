@@ -47,10 +47,11 @@ from usflow.baselines.base import Registrar  # noqa: E402
 from usflow.data.datasets import ForcePairDataset, PairSpec  # noqa: E402
 from usflow.eval.criteria import LAMBDA_FB, LAMBDA_FOLD, score_registrar  # noqa: E402
 from usflow.eval.metrics import registration_metrics  # noqa: E402
+from usflow.eval.statistics import nan_mean  # noqa: E402
 from usflow.eval.tables import summarise, write_tables  # noqa: E402
 from usflow.models.raft import RAFTRegistrar, final_refiners  # noqa: E402
-from usflow.pipeline import Pipeline, stage_record  # noqa: E402
-from usflow.registration import CLASSICAL, load_registrar  # noqa: E402
+from usflow.pipeline import Pipeline  # noqa: E402
+from usflow.registration import CLASSICAL, load_registrar, registrar_record  # noqa: E402
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 FEATURE_RADIUS = 8  # px, as eval.py's F-SSIM
@@ -98,10 +99,11 @@ def pair_batch(dataset: ForcePairDataset, what: str) -> dict[str, torch.Tensor]:
     return next(iter(DataLoader(dataset, batch_size=len(dataset))))
 
 
-def measure(net: Registrar, batches: list[dict]) -> dict[str, list[float]]:
+def measure(net: Registrar, batches: list[dict]) -> tuple[dict[str, list[float]], list[torch.Tensor]]:
     """Per-pair metrics of ``net`` over ``batches`` (eval.py's metrics), plus ``ms_per_pair`` and the pairs'
-    ``sequence`` names (their locations)."""
+    ``sequence`` names (their locations); and the flows, one ``(B, 2, H, W)`` per batch."""
     values: dict[str, list[float]] = {}
+    flows = []
     for batch in batches:
         start = time.perf_counter()
         with torch.no_grad():
@@ -112,11 +114,12 @@ def measure(net: Registrar, batches: list[dict]) -> dict[str, list[float]]:
         metrics["sequence"] = list(batch["sequence"])
         for key, v in metrics.items():
             values.setdefault(key, []).extend(v)
-    return values
+        flows.append(flow)
+    return values, flows
 
 
 def mean(values: dict[str, list[float]], key: str) -> float:
-    return float(np.nanmean(values[key]))
+    return nan_mean(values[key])
 
 
 def label(method: str, setting: dict) -> str:
@@ -133,8 +136,9 @@ def summary(values: dict[str, list[float]]) -> dict[str, float]:
 
 def validate(net: Registrar, val: list[dict]) -> dict[str, list[float]]:
     """Per-pair validation values of ``net``: eval.py's metrics (:func:`measure`, ground truth) and the terms
-    of the selection criterion (:func:`usflow.eval.criteria.score_registrar`, none)."""
-    return {**measure(net, val), **score_registrar(net, val)}
+    of the selection criterion (:func:`usflow.eval.criteria.score_registrar`, none), from one forward flow per pair."""
+    metrics, flows = measure(net, val)
+    return {**metrics, **score_registrar(net, val, forward_flows=flows)}
 
 
 def tune(family: str, val: list[dict]) -> Tuning:
@@ -156,7 +160,7 @@ def net_config(net: Registrar) -> dict:
     """``net`` as the ``net:`` entry of a model config (``_target_`` and its arguments; a pipeline's stages alike)."""
     if isinstance(net, Pipeline):
         return {"_target_": "usflow.pipeline.Pipeline", "stages": [net_config(stage) for stage in net.stages]}
-    record = stage_record(net)
+    record = registrar_record(net)
     return {"_target_": record["target"], **record["kwargs"]}
 
 
@@ -380,7 +384,7 @@ def main() -> None:
     rows = []
     for name, (setting, net) in tqdm(chosen.items(), desc="test sets", unit="method"):
         if setting not in measured:
-            measured[setting] = {pair_set: measure(net, batches) for pair_set, batches in tests.items()}
+            measured[setting] = {pair_set: measure(net, batches)[0] for pair_set, batches in tests.items()}
         rows += summarise(name, measured[setting], pixel_spacing_mm=data.test_dataset.info.pixel_spacing_mm)
     md, _ = write_tables(rows, out, "test")
     print(md.read_text())

@@ -6,6 +6,7 @@ Returns flows in the project convention (:mod:`usflow.flow`): ``deformed(x) ≈ 
 from __future__ import annotations
 
 import importlib
+from collections.abc import Mapping
 from functools import lru_cache
 from pathlib import Path
 
@@ -135,6 +136,20 @@ def registrar_record(net: Registrar) -> dict:
     return {"target": f"{cls.__module__}.{cls.__qualname__}", "kwargs": getattr(net, "config", {})}
 
 
+def build_registrar(record: Mapping) -> Registrar:
+    """The registrar (untrained) that a :func:`registrar_record` describes; anything else is a one-line error."""
+    if not isinstance(record, Mapping) or "target" not in record:
+        raise ValueError(f"registrar: expected a registrar or a {{target, kwargs}} record, got {record!r}")
+    module_name, _, class_name = str(record["target"]).rpartition(".")
+    try:
+        cls = getattr(importlib.import_module(module_name), class_name)
+    except (ImportError, AttributeError, ValueError):
+        raise ValueError(f"registrar: no registrar class {record['target']!r}") from None
+    if not (isinstance(cls, type) and issubclass(cls, Registrar)):
+        raise ValueError(f"registrar: {record['target']!r} is not a Registrar")
+    return cls(**dict(record.get("kwargs") or {}))
+
+
 def load_registrar(checkpoint: str | Path, *, num_iters: int | None = None) -> Registrar:
     """The network of a training checkpoint, rebuilt from what the checkpoint records, in eval mode.
 
@@ -142,11 +157,10 @@ def load_registrar(checkpoint: str | Path, *, num_iters: int | None = None) -> R
     training value. RAFT is usually trained with few iterations and tested with more.
     """
     ckpt = read_checkpoint(checkpoint)
-    module_name, _, class_name = ckpt["registrar"]["target"].rpartition(".")
-    kwargs = dict(ckpt["registrar"]["kwargs"])
-    if num_iters is not None and "num_iters" in kwargs:
-        kwargs["num_iters"] = num_iters
-    net = getattr(importlib.import_module(module_name), class_name)(**kwargs)
+    record = ckpt["registrar"]
+    if num_iters is not None and "num_iters" in record["kwargs"]:
+        record = {**record, "kwargs": {**record["kwargs"], "num_iters": num_iters}}
+    net = build_registrar(record)
     state = {k.removeprefix("net."): v for k, v in ckpt["state_dict"].items() if k.startswith("net.")}
     net.load_state_dict(state)
     return net.eval()

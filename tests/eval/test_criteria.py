@@ -70,3 +70,17 @@ def test_score_is_gain_minus_weighted_fb_error_and_folding(warped_pair):
     assert torch.allclose(terms["selection_score"], expected)
     with pytest.raises(ValueError, match=r"reference, deformed: expected two images \(B, 1, H, W\) of one shape"):
         selection_terms(reference, deformed[..., :32], u, u)
+
+
+def test_given_forward_flows_are_scored_as_if_computed():
+    """score_registrar reuses the pair's flows when the caller already has them (the tuner's metrics pass)."""
+    from usflow.baselines import DISRegistrar
+
+    rng = np.random.default_rng(3)
+    reference = torch.from_numpy(rng.random((1, 1, 64, 64), dtype=np.float32))
+    deformed = torch.roll(reference, shifts=2, dims=-1)
+    dis, pairs = DISRegistrar(finest_scale=0), [{"reference": reference, "deformed": deformed}]
+    computed = score_registrar(dis, pairs)
+    assert score_registrar(dis, pairs, forward_flows=[dis(deformed, reference)]) == computed
+    with pytest.raises(ValueError, match="forward_flows"):
+        score_registrar(dis, pairs, forward_flows=[])

@@ -61,14 +61,20 @@ def selection_terms(
 
 
 @torch.no_grad()
-def score_registrar(registrar, pairs: Iterable[dict]) -> dict[str, list[float]]:
+def score_registrar(registrar, pairs: Iterable[dict], forward_flows: Iterable[torch.Tensor] | None = None) -> dict[str, list[float]]:
     """Per-pair :func:`selection_terms` of ``registrar`` (``registrar(deformed, reference) → (B, 2, H, W)``) over
-    ``pairs``, batches with ``reference`` and ``deformed`` ``(B, 1, H, W)``: two calls per batch, the pair and
-    the swapped pair. Returns lists aligned with the batches' pairs; the setting's score is their mean."""
+    ``pairs``, batches with ``reference`` and ``deformed`` ``(B, 1, H, W)``: the pair and the swapped pair are
+    registered, unless ``forward_flows`` (one ``(B, 2, H, W)`` per batch) already holds the pair's flows. Returns
+    lists aligned with the batches' pairs; the setting's score is their mean."""
+    pairs = list(pairs)
+    forwards = [None] * len(pairs) if forward_flows is None else list(forward_flows)
+    if len(forwards) != len(pairs):
+        raise ValueError(f"forward_flows: expected one flow batch per pair batch ({len(pairs)}), got {len(forwards)}")
     values: dict[str, list[float]] = {}
-    for batch in pairs:
+    for batch, forward in zip(pairs, forwards):
         reference, deformed = batch["reference"], batch["deformed"]
-        terms = selection_terms(reference, deformed, registrar(deformed, reference), registrar(reference, deformed))
+        forward = registrar(deformed, reference) if forward is None else forward
+        terms = selection_terms(reference, deformed, forward, registrar(reference, deformed))
         for key, v in terms.items():
             values.setdefault(key, []).extend(v.tolist())
     return values

@@ -28,7 +28,7 @@ def location_means(values: Sequence[float], sequences: Sequence[str]) -> dict[st
     grouped = defaultdict(list)
     for value, name in zip(values, sequences):
         grouped[str(name)].append(float(value))
-    return {name: _nanmean(grouped[name]) for name in sorted(grouped)}
+    return {name: nan_mean(grouped[name]) for name in sorted(grouped)}
 
 
 def location_spread(means: Mapping[str, float]) -> dict[str, float]:
@@ -50,7 +50,7 @@ def epe_statistics(values: Mapping[str, Sequence], pixel_spacing_mm: float | Non
         if key not in values:
             raise ValueError(f"values: expected per-pair lists with {key!r}, got keys {sorted(values)}")
     means = location_means(values["epe"], values["sequence"])
-    out = {"epe": _nanmean(values["epe"]), "n_locations": len(means)}
+    out = {"epe": nan_mean(values["epe"]), "n_locations": len(means)}
     if pixel_spacing_mm is not None:
         out["epe_mm"] = out["epe"] * float(pixel_spacing_mm)
     out.update({f"epe_location_{k}": v for k, v in location_spread(means).items()})
@@ -132,6 +132,7 @@ def _seed_row(method: str, group: list[dict]) -> dict:
     return row
 
 
-def _nanmean(values: Sequence[float]) -> float:
+def nan_mean(values: Sequence[float]) -> float:
+    """Mean of ``values`` ignoring NaN; NaN when none is finite (no warning)."""
     arr = np.asarray(values, dtype=float)
     return float(np.nanmean(arr)) if np.isfinite(arr).any() else float("nan")

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from usflow.eval.statistics import epe_statistics, location_means, paired_bootstrap_difference
+from usflow.eval.statistics import epe_statistics, location_means, nan_mean, paired_bootstrap_difference
 
 # column → (header, format); metrics a method/dataset lacks are left blank
 REGISTRATION_COLUMNS = {
@@ -51,8 +51,7 @@ def summarise(
         row = {"method": method, "pair_set": pair_set, "n_pairs": len(next(iter(values.values()), []))}
         for key, v in values.items():
             if key != "sequence":
-                arr = np.asarray(v, dtype=float)
-                row[key] = float(np.nanmean(arr)) if np.isfinite(arr).any() else float("nan")
+                row[key] = nan_mean(v)
         if "epe" in values and "sequence" in values:
             row.update(epe_statistics(values, pixel_spacing_mm))
         rows.append(row)

@@ -171,8 +171,6 @@ class PhantomConfig:
             raise ValueError(f"collapse_support must be > 1.5 lumen radii, got {self.collapse_support}")
         if not 0.0 <= self.vessel_widening <= 0.3:
             raise ValueError(f"vessel_widening must be in [0, 0.3], got {self.vessel_widening}")
-        if self.heel_toe_per_deg < 0 or self.heel_toe_per_deg * max(map(abs, self.tilt_deg)) >= 1.0:
-            raise ValueError(f"heel_toe_per_deg must be >= 0 and keep the contact pressure positive at the largest tilt, got {self.heel_toe_per_deg}")
         for name in ("saphenous_probability", "deep_pair_probability", "bone_probability"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be a probability in [0, 1], got {getattr(self, name)}")
@@ -192,6 +190,8 @@ class PhantomConfig:
                 raise ValueError(f"{name} must be a range (low, high) with low <= high, got {value!r}")
             if name in positive_ranges and value[0] <= 0:
                 raise ValueError(f"{name} must be a range (low, high) with 0 < low <= high, got {value!r}")
+        if self.heel_toe_per_deg < 0 or self.heel_toe_per_deg * max(map(abs, self.tilt_deg)) >= 1.0:
+            raise ValueError(f"heel_toe_per_deg must be >= 0 and keep the contact pressure positive at the largest tilt, got {self.heel_toe_per_deg}")
         if not (0.0 <= self.lateral_bulge[0] and self.lateral_bulge[1] < 1.0):
             raise ValueError(f"lateral_bulge must lie in [0, 1), got {self.lateral_bulge}")
         if self.friction[0] < 0 or max(map(abs, self.tilt_deg)) >= 45.0:
