@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 INSTALL_GIB := 7
 
-.PHONY: demo test install bench uraft clean-venv
+.PHONY: demo test install bench uraft uraft-chain clean-venv
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -20,7 +20,7 @@ install: $(STAMP)
 
 demo: $(STAMP)
 	$(PY) train.py experiment=demo
-	$(PY) eval.py ckpt_path=weights/uraft_us_guided2.pt
+	$(PY) eval.py ckpt_path=weights/uraft_dis_vr_chain.pt
 
 test: $(STAMP)
 	$(PY) -m pytest -q
@@ -28,25 +28,31 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) bench/bench_sim.py
 
-# U-RAFT from nothing (docs/registration.md): U-RAFT `us` from scratch (us); a copy of it fine-tuned to
-# correct DIS started from its smoothed flow (guided); the same once more, guided by that, with DIS at
-# full resolution and a final variational refinement of its output (guided2); the registration table;
-# the final network exported alone. ~35 min on 2 CPU cores. Never writes into an existing URAFT_DIR.
+# U-RAFT from nothing (docs/registration.md): the network alone, trained unsupervised (loss=us) from scratch,
+# its table and its weights file (~17 min on 2 CPU cores). Never writes into an existing URAFT_DIR.
 URAFT_DIR ?= outputs/uraft
 uraft: $(STAMP)
 	@test ! -e $(URAFT_DIR) || { echo "$(URAFT_DIR) exists: move it away or set URAFT_DIR=<new folder>"; exit 1; }
 	$(PY) train.py experiment=uraft_phantom loss=us trainer.max_steps=1200 trainer.val_check_interval=300 \
 		test=false paths.output_dir=$(URAFT_DIR)/us
-	$(PY) train.py experiment=uraft_guided model.net.guide=$(URAFT_DIR)/us/checkpoints/best.ckpt \
-		test=false paths.output_dir=$(URAFT_DIR)/guided
-	$(PY) train.py experiment=uraft_guided model.net.guide=$(URAFT_DIR)/guided/checkpoints/best.ckpt \
-		model.net.guide_sigma=8 model.net.init_options.finest_scale=0 model.net.init_options.variational_alpha=80.0 \
-		'model.net.final_refinement=[{alpha:20.0,gamma:0.0,iterations:10},{alpha:12.0}]' \
-		model.name=uraft_us_guided2 test=false paths.output_dir=$(URAFT_DIR)/guided2
-	$(PY) eval.py paths.output_dir=$(URAFT_DIR)/eval "ckpt_path=[$(URAFT_DIR)/us/checkpoints/best.ckpt,\
-		$(URAFT_DIR)/guided/checkpoints/best.ckpt,$(URAFT_DIR)/guided2/checkpoints/best.ckpt]"
+	$(PY) eval.py paths.output_dir=$(URAFT_DIR)/eval ckpt_path=$(URAFT_DIR)/us/checkpoints/best.ckpt
 	$(PY) -c "from usflow.registration import export_weights as e; \
-		print('weights:', e('$(URAFT_DIR)/guided2/checkpoints/best.ckpt', '$(URAFT_DIR)/uraft_us_guided2.pt'))"
+		print('weights:', e('$(URAFT_DIR)/us/checkpoints/best.ckpt', '$(URAFT_DIR)/uraft.pt'))"
+
+# The pipeline uraft+dis+vr from `make uraft`'s network (~18 min more): a copy fine-tuned to correct DIS started
+# from the network's smoothed flow (experiment=uraft_guided), the same once more guided by that pipeline with DIS
+# at full resolution and a final variational refinement (experiment=uraft_chain), the table of both, the weights.
+uraft-chain: $(STAMP)
+	@test -e $(URAFT_DIR)/us/checkpoints/best.ckpt || { echo "$(URAFT_DIR)/us: no network; run make uraft first"; exit 1; }
+	@test ! -e $(URAFT_DIR)/guided || { echo "$(URAFT_DIR)/guided exists: move it away or set URAFT_DIR"; exit 1; }
+	$(PY) train.py experiment=uraft_guided guide=$(URAFT_DIR)/us/checkpoints/best.ckpt \
+		test=false paths.output_dir=$(URAFT_DIR)/guided
+	$(PY) train.py experiment=uraft_chain guide=$(URAFT_DIR)/guided/checkpoints/best.ckpt \
+		test=false paths.output_dir=$(URAFT_DIR)/chain
+	$(PY) eval.py paths.output_dir=$(URAFT_DIR)/eval_chain "ckpt_path=[$(URAFT_DIR)/us/checkpoints/best.ckpt,\
+		$(URAFT_DIR)/guided/checkpoints/best.ckpt,$(URAFT_DIR)/chain/checkpoints/best.ckpt]"
+	$(PY) -c "from usflow.registration import export_weights as e; \
+		print('weights:', e('$(URAFT_DIR)/chain/checkpoints/best.ckpt', '$(URAFT_DIR)/uraft_dis_vr_chain.pt'))"
 
 clean-venv:
 	rm -rf $(VENV)

@@ -3,15 +3,13 @@ error (ground truth) and by the unsupervised selection criterion (usflow.eval.cr
 allows); each family's setting chosen by either is then measured on the test pair sets beside its default.
 
     .venv/bin/python bench/tune_baselines.py [--methods [dis farneback demons classical_chain]]
-        [--checkpoint A.ckpt ...] [--chain-alpha A ...] [--final-refinement STEPS ...] [--out DIR]
+        [--checkpoint A.ckpt ...] [--out DIR]
         [hydra overrides of eval.py's config, e.g. data.root=DIR]
 
 Families: Farneback, DIS, Demons and ``classical_chain`` (a Pipeline: DIS → DIS at full resolution →
 variational refinement, configs/model/classical_chain.yaml). Validation pairs: the val split's 2 N → 6, 10
 and 14 N pairs, the pairs every U-RAFT choice in docs/registration.md was made on; ``--checkpoint`` scores
-trained registrars on the same pairs (and on the test sets), ``--chain-alpha`` a guided chain with its DIS
-step at other smoothness weights, ``--final-refinement`` each checkpoint with these final variational
-refinements (YAML lists of steps, as ``model.net.final_refinement``). Writes, under ``--out`` (default
+trained registrars (networks or pipelines) on the same pairs (and on the test sets). Writes, under ``--out`` (default
 outputs/tune_baselines, never overwritten): validation.md (each family's two choices and the Spearman
 correlation of criterion and −EPE over its settings, then every setting, best EPE first), test.md /
 test.csv (eval.py's columns, with the per-location spread of EPE), chosen_settings.yaml (family →
@@ -28,12 +26,14 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import cv2
 import matplotlib
 import matplotlib.ticker
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import SimpleITK as sitk  # noqa: E402
 import torch  # noqa: E402
 import yaml  # noqa: E402
 from hydra import compose, initialize_config_dir  # noqa: E402
@@ -49,7 +49,6 @@ from usflow.eval.criteria import LAMBDA_FB, LAMBDA_FOLD, score_registrar  # noqa
 from usflow.eval.metrics import registration_metrics  # noqa: E402
 from usflow.eval.statistics import nan_mean  # noqa: E402
 from usflow.eval.tables import summarise, write_tables  # noqa: E402
-from usflow.models.raft import RAFTRegistrar, final_refiners  # noqa: E402
 from usflow.pipeline import Pipeline  # noqa: E402
 from usflow.registration import CLASSICAL, load_registrar, registrar_record  # noqa: E402
 
@@ -179,50 +178,6 @@ def checkpoint_name(path: str) -> str:
     return f"{Path(path).resolve().parents[1].name}/{Path(path).name}" if Path(path).suffix == ".ckpt" else Path(path).stem
 
 
-def checkpoint_variants(
-    path: str, name: str, chain_alphas: list[float], final_refinements: dict[str, list[dict]]
-) -> dict[str, Registrar]:
-    """The checkpoint's registrar as trained; if it runs DIS, at each of ``chain_alphas``; if it is a U-RAFT,
-    with each of ``final_refinements`` (spec → refinement steps) in place of its own."""
-    net = load_registrar(path)
-    variants = {name: net}
-    if chain_alphas and net.config.get("init_method") != "dis":
-        print(f"--chain-alpha: {name} runs no DIS step, scored as it is")
-    elif chain_alphas:
-        variants.update({f"{name}, DIS alpha={a:g}": with_dis_alpha(load_registrar(path), a) for a in chain_alphas})
-    if final_refinements and not isinstance(net, RAFTRegistrar):
-        print(f"--final-refinement: {name} is not a U-RAFT, scored as it is")
-    elif final_refinements:
-        variants.update({f"{name}, final {spec}": with_final_refinement(load_registrar(path), steps)
-                         for spec, steps in final_refinements.items()})
-    return variants
-
-
-def with_dis_alpha(net: Registrar, alpha: float) -> Registrar:
-    """``net`` (a U-RAFT guiding DIS), changed in place: its DIS step's variational weight set to ``alpha``.
-    It is the chain's SSIM / EPE trade-off; the refinement stays the one trained."""
-    options = {**net.config["init_options"], "variational_alpha": alpha}
-    net.initialiser = CLASSICAL["dis"](**options)
-    return net
-
-
-def refinement_steps(spec: str) -> list[dict]:
-    """A YAML list of refinement steps (``"[]"``: none; ``"[{alpha: 20, gamma: 0}, {alpha: 12}]"``) → the list,
-    checked as ``model.net.final_refinement`` is."""
-    steps = yaml.safe_load(spec)
-    try:
-        final_refiners(steps)
-    except (ValueError, TypeError) as error:
-        raise ValueError(f"--final-refinement {spec!r}: expected a YAML list of steps, e.g. '[{{alpha: 12}}]' ({error})")
-    return steps
-
-
-def with_final_refinement(net: RAFTRegistrar, steps: list[dict]) -> RAFTRegistrar:
-    """``net``, changed in place: its final refinement replaced by ``steps``; the network stays the one trained."""
-    net.set_final_refinement(steps)
-    return net
-
-
 # validation.md's columns: header, key of the per-pair values, format of their mean
 VALIDATION_COLUMNS = (
     ("EPE px", "epe", "{:.3f}"), ("criterion", "selection_score", "{:+.4f}"), ("SSIM gain", "photometric_gain", "{:+.4f}"),
@@ -310,10 +265,6 @@ def main() -> None:
     parser.add_argument("--methods", nargs="*", default=list(FAMILIES), choices=list(FAMILIES),
                         help="classical families to tune (none: score the checkpoints only)")
     parser.add_argument("--checkpoint", nargs="*", default=[], help="trained registrars to score on the same pairs")
-    parser.add_argument("--chain-alpha", nargs="*", type=float, default=[], metavar="ALPHA",
-                        help="also score each checkpoint (a U-RAFT guiding DIS) with its DIS step at these weights")
-    parser.add_argument("--final-refinement", nargs="*", default=[], metavar="STEPS",
-                        help="also score each checkpoint (a U-RAFT) with these final refinements, YAML lists of steps")
     parser.add_argument("--out", default="outputs/tune_baselines", help="output folder (must not exist)")
     parser.add_argument("--val-forces", nargs="+", type=float, default=[6.0, 10.0, 14.0], metavar="N",
                         help="validation pairs: 2 N against each of these forces")
@@ -331,11 +282,9 @@ def main() -> None:
     missing = [c for c in args.checkpoint if not Path(c).is_file()]
     if missing:
         parser.error(f"--checkpoint {missing[0]}: no such file (expected a U-RAFT checkpoint)")
-    try:
-        final_refinements = {spec: refinement_steps(spec) for spec in args.final_refinement}
-    except ValueError as error:
-        parser.error(str(error))
     torch.set_num_threads(args.threads)
+    cv2.setNumThreads(args.threads)  # the classical methods' own thread pools, so ms/pair is at --threads
+    sitk.ProcessObject.SetGlobalDefaultNumberOfThreads(args.threads)
 
     with initialize_config_dir(str(CONFIGS), version_base=None):
         cfg = compose("eval", overrides=args.overrides)
@@ -364,9 +313,9 @@ def main() -> None:
     tables = [tuning_section(t) for t in tunings]
     for path in args.checkpoint:
         name = checkpoint_name(path)
-        variants = checkpoint_variants(path, name, args.chain_alpha, final_refinements)
-        scores = [(variant, validate(net, val)) for variant, net in variants.items()]
-        chosen.update({variant: (variant, net) for variant, net in variants.items()})
+        net = load_registrar(path)
+        scores = [(name, validate(net, val))]
+        chosen[name] = (name, net)
         points[name] = [summary(v) for _, v in scores]
         tables.append(f"### {name}\n\n" + validation_table(scores))
 

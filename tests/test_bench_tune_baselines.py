@@ -80,44 +80,22 @@ def test_existing_output_folder_is_left_alone(tune, tiny_dataset, tmp_path):
     assert (out / "notes.txt").read_text() == "keep"
 
 
-def test_chain_alpha_rescores_a_guided_chain_with_other_dis_weights(tune, tiny_dataset, tmp_path):
+def test_checkpoints_are_scored_beside_the_families(tune, tiny_dataset, tmp_path, capsys):
     from usflow.models.raft import RAFTRegistrar
 
     torch.manual_seed(0)
-    net = RAFTRegistrar(num_iters=1, init_method="dis", init_options={"variational_alpha": 40.0})
-    chain = save_registrar(net, tmp_path / "chain.pt")
-    out = tmp_path / "tuned"
-    tune("--methods", "dis", "--val-forces", "6", "10", "--checkpoint", chain, "--chain-alpha", "1", "400",
-         "--out", str(out), f"data.root={tiny_dataset}", TINY_PAIRS)
-    section = (out / "validation.md").read_text().split("### chain")[1]
-    rows = {line.split("|")[1].strip(): float(line.split("|")[2]) for line in section.splitlines() if line.startswith("| chain")}
-    assert set(rows) == {"chain", "chain, DIS alpha=1", "chain, DIS alpha=400"}
-    assert len(set(rows.values())) == 3  # the weight reached DIS: three different flows
-    test = (out / "test.md").read_text()
-    assert "| chain, DIS alpha=400 | pairs_2N_10N |" in test and "| chain | pairs_2N_10N |" in test
-
-
-def test_final_refinement_replaces_a_networks_own(tune, tiny_dataset, tmp_path, capsys):
-    from usflow.models.raft import RAFTRegistrar
-
-    torch.manual_seed(0)
-    net = save_registrar(RAFTRegistrar(num_iters=1, final_refinement=[{"alpha": 5.0}]), tmp_path / "net.pt")
+    net = save_registrar(RAFTRegistrar(num_iters=1), tmp_path / "net.pt")
     out = tmp_path / "tuned"
     tune("--methods", "--val-forces", "6", "10", "--checkpoint", net,  # no classical method: the network only
-         "--final-refinement", "[]", "[{alpha: 400}]", "[{alpha: 20, gamma: 0}, {alpha: 5}]",
          "--out", str(out), f"data.root={tiny_dataset}", TINY_PAIRS)
     section = (out / "validation.md").read_text().split("### net")[1]
-    rows = {line.split("|")[1].strip(): float(line.split("|")[2]) for line in section.splitlines() if line.startswith("| net")}
-    specs = ("[]", "[{alpha: 400}]", "[{alpha: 20, gamma: 0}, {alpha: 5}]")
-    assert set(rows) == {"net", *(f"net, final {spec}" for spec in specs)}
-    assert len(set(rows.values())) == 4  # each refinement reached the flow: four different flows
+    assert any(line.startswith("| net |") for line in section.splitlines())
     test = (out / "test.md").read_text()
-    assert "| net, final [] | pairs_2N_10N |" in test and "dis" not in test
+    assert "| net | pairs_2N_10N |" in test and "dis" not in test
     other = tmp_path / "other"
     other.mkdir()
     twin = save_registrar(RAFTRegistrar(num_iters=1), other / "net.pt")
     for argv, message in (
-        (("--checkpoint", net, "--final-refinement", "{alpha: 5}"), "expected a YAML list of steps"),
         (("--methods",), "nothing to score"),
         (("--methods", "--checkpoint", net, twin), "two files share a table name"),
     ):

@@ -124,13 +124,13 @@ def _identity_epe(root):
 def test_eval_compares_methods_in_one_table(tiny_dataset, tmp_path):
     """As `make demo` runs it: the baselines, the shipped U-RAFT weights and the ground truth."""
     out = tmp_path / "eval"
-    weights = Path(CONFIGS).parent / "weights" / "uraft_us_guided2.pt"
+    weights = Path(CONFIGS).parent / "weights" / "uraft_dis_vr_chain.pt"
     cfg = _compose("eval", [f"data.root={tiny_dataset}", TINY_PAIRS, f"ckpt_path={weights}"], out)
     rows = evaluate(cfg)
     by = {(r["method"], r["pair_set"]): r for r in rows}
     assert set(m for m, _ in by) == {"farneback", "dis", "dis_full_resolution", "demons", "identity", "mean_field",
-                                     "classical_chain", "uraft_us_guided2", "ground truth"}
-    assert by[("uraft_us_guided2", "pairs_2N_10N")]["epe"] < by[("identity", "pairs_2N_10N")]["epe"]
+                                     "classical_chain", "uraft+dis+vr", "ground truth"}
+    assert by[("uraft+dis+vr", "pairs_2N_10N")]["epe"] < by[("identity", "pairs_2N_10N")]["epe"]
     assert by[("ground truth", "pairs_2N_10N")]["epe"] == 0.0
     assert 0 < by[("dis", "pairs_2N_10N")]["f_ssim"] <= 1
     assert by[("identity", "pairs_2N_10N")]["folding_pct"] == 0.0
@@ -200,8 +200,9 @@ def test_pretrain_on_synthetic_warps_then_finetune_from_its_checkpoint(tiny_data
     assert load_registrar(fine / "checkpoints" / "last.ckpt").config["num_iters"] == 2
 
 
-def test_guided_stages_of_make_uraft(tiny_dataset, tmp_path):
-    """`make uraft`'s chain: U-RAFT from scratch, then experiment=uraft_guided from it, then guided by that."""
+def test_guided_stages_of_make_uraft_chain(tiny_dataset, tmp_path):
+    """`make uraft` then `make uraft-chain`: U-RAFT from scratch, experiment=uraft_guided from it (a pipeline),
+    then experiment=uraft_chain guided by that pipeline."""
     import numpy as np
 
     from usflow import register
@@ -210,26 +211,36 @@ def test_guided_stages_of_make_uraft(tiny_dataset, tmp_path):
 
     tiny = [
         f"data.root={tiny_dataset}", TINY_PAIRS, "logger=csv", "data.batch_size=2", "data.train_crop=48",
-        "model.net.num_iters=2", "trainer.max_steps=2", "trainer.val_check_interval=2", "test=false",
+        "trainer.max_steps=2", "trainer.val_check_interval=2", "test=false",
     ]
-    train(_compose("train", ["experiment=uraft_phantom", *tiny], tmp_path / "us"))
-    with pytest.raises(Exception, match="needs model.net.guide="):
+    train(_compose("train", ["experiment=uraft_phantom", "model.net.num_iters=2", *tiny], tmp_path / "us"))
+    with pytest.raises(Exception, match="needs guide="):
         train(_compose("train", ["experiment=uraft_guided", *tiny], tmp_path / "guided"))
     guide = tmp_path / "us" / "checkpoints" / "best.ckpt"
-    train(_compose("train", ["experiment=uraft_guided", f"model.net.guide={guide}", *tiny], tmp_path / "guided"))
+    train(_compose("train", ["experiment=uraft_guided", f"guide={guide}", *tiny], tmp_path / "guided"))
     guide2 = tmp_path / "guided" / "checkpoints" / "best.ckpt"
-    overrides = [f"model.net.guide={guide2}", "model.net.guide_sigma=4", "model.name=uraft_us_guided2"]
-    metrics = train(_compose("train", ["experiment=uraft_guided", *overrides, *tiny], tmp_path / "guided2"))
+    metrics = train(_compose("train", ["experiment=uraft_chain", f"guide={guide2}", *tiny], tmp_path / "chain"))
     assert np.isfinite(metrics["val/epe"])
-    net = load_registrar(tmp_path / "guided2" / "checkpoints" / "best.ckpt")
-    assert net.config["init_method"] == "dis" and net.config["guide_sigma"] == 4
-    assert net.config["guide"]["guide"]["guide"] is None  # guided by a guided network, itself guided by stage 1
+    chain_file = tmp_path / "chain" / "checkpoints" / "best.ckpt"
+    net = load_registrar(chain_file)
+    names = [type(s).__name__ for s in net.stages]
+    assert names == ["Pipeline", "FlowSmoothing", "DISRegistrar", "RAFTRegistrar",
+                     "VariationalRefinementRegistrar", "VariationalRefinementRegistrar"]
+    assert [type(s).__name__ for s in net.stages[0].stages] == ["RAFTRegistrar", "FlowSmoothing", "DISRegistrar", "RAFTRegistrar"]
+    assert net.stages[2].config["finest_scale"] == 0 and net.stages[1].config["sigma"] == 8.0
     first = load_registrar(guide)
-    for a, b in zip(first.state_dict().values(), net.guide.guide.state_dict().values()):
+    for a, b in zip(first.state_dict().values(), net.stages[0].stages[0].state_dict().values()):
         assert torch.equal(a, b)  # the stage-1 weights travel, frozen, inside the final checkpoint
+    assert read_name(chain_file) == "uraft+dis+vr"
     seq = read_dataset(tiny_dataset).split("test")[0]
-    flow = register(seq.load_image(0), seq.load_image(3), method="uraft", checkpoint=str(tmp_path / "guided2" / "checkpoints" / "best.ckpt"))
+    flow = register(seq.load_image(0), seq.load_image(3), method="pipeline", checkpoint=str(chain_file))
     assert flow.shape == (64, 64, 2) and np.isfinite(flow).all()
+
+
+def read_name(checkpoint) -> str:
+    from usflow.registration import read_checkpoint
+
+    return read_checkpoint(checkpoint)["hyper_parameters"]["name"]
 
 
 @pytest.mark.parametrize("loss", ["us", "cyclic", "fa_cyclic"])
@@ -244,7 +255,7 @@ def test_weights_from_another_phantom_version_are_labelled(tmp_path):
     """The shipped weights predate simulator versions (phantom v1): on v2 data their row says so."""
     from usflow.cli.evaluate import checkpoint_task
 
-    weights = Path(CONFIGS).parent / "weights" / "uraft_us_guided2.pt"
-    assert checkpoint_task(str(weights), simulator_version=2).name == "uraft_us_guided2 (trained on phantom v1)"
-    assert checkpoint_task(str(weights), simulator_version=1).name == "uraft_us_guided2"
-    assert checkpoint_task(str(weights)).name == "uraft_us_guided2"  # real data: no version to compare
+    weights = Path(CONFIGS).parent / "weights" / "uraft_dis_vr_chain.pt"
+    assert checkpoint_task(str(weights), simulator_version=2).name == "uraft+dis+vr (trained on phantom v1)"
+    assert checkpoint_task(str(weights), simulator_version=1).name == "uraft+dis+vr"
+    assert checkpoint_task(str(weights)).name == "uraft+dis+vr"  # real data: no version to compare

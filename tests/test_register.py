@@ -81,7 +81,7 @@ def test_classical_warm_start_is_refined(pair, method):
     assert err(warm) < 0.8 * err(start)
 
 
-SHIPPED_WEIGHTS = Path(__file__).resolve().parents[1] / "weights" / "uraft_us_guided2.pt"
+SHIPPED_PIPELINE = Path(__file__).resolve().parents[1] / "weights" / "uraft_dis_vr_chain.pt"
 
 
 @pytest.fixture(scope="module")
@@ -94,10 +94,10 @@ def phantom_compression():
     return reference, deformed
 
 
-def test_shipped_uraft_registers_a_new_phantom_location(phantom_compression):
-    """The network `make uraft` trained (weights/, docs/registration.md) on an unseen anatomy, against the
-    exact ground truth: far better than identity, better than DIS (which it runs inside), and its vessel
-    overlap at least DIS's (measured: EPE 1.29 px vs DIS 3.10, IoU 0.968 vs 0.826)."""
+def test_shipped_pipeline_registers_a_new_phantom_location(phantom_compression):
+    """The pipeline uraft+dis+vr (weights/, docs/registration.md) on an unseen anatomy, against the exact
+    ground truth: far better than identity, better than DIS (which it runs inside), and its vessel overlap at
+    least DIS's."""
     import torch
 
     from usflow.eval.metrics import vessel_iou
@@ -106,9 +106,57 @@ def test_shipped_uraft_registers_a_new_phantom_location(phantom_compression):
     inside = deformed.inside_reference
     err = lambda f: float(np.linalg.norm(f - deformed.flow, axis=-1)[inside].mean())  # noqa: E731
     flows = {m: register(reference.image, deformed.image, method=m) for m in ("identity", "dis")}
-    flows["uraft"] = register(reference.image, deformed.image, method="uraft", checkpoint=str(SHIPPED_WEIGHTS), num_iters=6)
-    assert err(flows["uraft"]) < 0.3 * err(flows["identity"])
-    assert err(flows["uraft"]) < 0.75 * err(flows["dis"])
+    flows["chain"] = register(reference.image, deformed.image, method="pipeline", checkpoint=str(SHIPPED_PIPELINE))
+    assert err(flows["chain"]) < 0.3 * err(flows["identity"])
+    assert err(flows["chain"]) < 0.75 * err(flows["dis"])
     masks = [torch.from_numpy(m.astype(np.int64))[None] for m in (reference.mask, deformed.mask)]
     iou = {m: float(vessel_iou(*masks, flow_to_torch(f)[None])[0]) for m, f in flows.items()}
-    assert iou["uraft"] >= iou["dis"] - 0.01
+    assert iou["chain"] >= iou["dis"] - 0.01
+
+
+def test_uraft_is_the_network_alone(pair, tmp_path, monkeypatch):
+    """method="uraft" runs one RAFT pass and no classical code; a pipeline file needs method="pipeline"."""
+    import cv2
+    import torch
+
+    from usflow.models.raft import RAFTRegistrar
+    from usflow.pipeline import Pipeline
+    from usflow.baselines import DISRegistrar
+
+    from .conftest import save_registrar
+
+    ref, deformed, _ = pair
+    torch.manual_seed(0)
+    network = save_registrar(RAFTRegistrar(num_iters=2), tmp_path / "net.pt")
+    chain = save_registrar(Pipeline(stages=[DISRegistrar(), RAFTRegistrar(num_iters=1)]), tmp_path / "chain.pt")
+
+    def no_classical(*args, **kwargs):
+        raise AssertionError("classical code ran")
+
+    monkeypatch.setattr(cv2, "DISOpticalFlow_create", no_classical)
+    monkeypatch.setattr(cv2, "calcOpticalFlowFarneback", no_classical)
+    monkeypatch.setattr(cv2, "VariationalRefinement_create", no_classical)
+    flow = register(ref, deformed, method="uraft", checkpoint=network)
+    assert flow.shape == (96, 96, 2) and np.isfinite(flow).all()
+    with pytest.raises(AssertionError, match="classical code ran"):
+        register(ref, deformed, method="pipeline", checkpoint=chain)  # the patch does catch a DIS stage
+    with pytest.raises(ValueError, match="holds a Pipeline, not the U-RAFT network alone; use method='pipeline'"):
+        register(ref, deformed, method="uraft", checkpoint=chain)
+    with pytest.raises(ValueError, match="num_iters: applies to method='uraft'"):
+        register(ref, deformed, method="pipeline", checkpoint=chain, num_iters=4)
+
+
+def test_register_uses_the_trained_iteration_count(pair, tmp_path):
+    import torch
+
+    from usflow.models.raft import RAFTRegistrar
+    from usflow.registration import _registrar
+
+    from .conftest import save_registrar
+
+    torch.manual_seed(0)
+    path = save_registrar(RAFTRegistrar(num_iters=3), tmp_path / "net.pt")
+    assert _registrar("uraft", path, None).num_iters == 3
+    assert _registrar("uraft", path, 7).num_iters == 7
+    ref, deformed, _ = pair
+    np.testing.assert_array_equal(register(ref, deformed, checkpoint=path), register(ref, deformed, checkpoint=path, num_iters=3))

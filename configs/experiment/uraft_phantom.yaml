@@ -18,8 +18,6 @@ trainer:
   check_val_every_n_epoch: null
   gradient_clip_val: 1.0
 model:
-  net:
-    num_iters: 6
   optimizer:
     lr: 4.0e-4
   scheduler:

@@ -17,10 +17,11 @@ from usflow.baselines import DISRegistrar, FarnebackRegistrar, IdentityRegistrar
 from usflow.baselines.base import Registrar
 from usflow.baselines.demons import DemonsRegistrar
 from usflow.flow import flow_to_numpy, flow_to_torch
+from usflow.models.raft import RAFTRegistrar
 from usflow.torch_files import load_torch_file
 
 CLASSICAL = {"farneback": FarnebackRegistrar, "dis": DISRegistrar, "demons": DemonsRegistrar, "identity": IdentityRegistrar}
-METHODS = ("uraft", *CLASSICAL)
+METHODS = ("uraft", "pipeline", *CLASSICAL)
 
 
 def register(
@@ -28,15 +29,18 @@ def register(
     deformed: np.ndarray,
     method: str = "uraft",
     checkpoint: str | None = None,
-    num_iters: int = 12,
+    num_iters: int | None = None,
     flow_init: np.ndarray | None = None,
 ) -> np.ndarray:
     """Flow ``(H, W, 2)`` float32 with ``deformed(x) ≈ reference(x + flow(x))``.
 
     ``reference``, ``deformed``: 2-D grayscale arrays of one shape, uint8 (0–255) or float in [0, 1].
-    ``method``: "uraft" (needs ``checkpoint``, a training checkpoint), "farneback", "dis", "demons",
-    "identity". ``num_iters`` applies to "uraft"; ``flow_init`` (a warm start, ``(H, W, 2)``, e.g. the previous
-    frame's flow) to every method but "identity".
+    ``method``: "uraft" — the network alone, one RAFT pass (needs ``checkpoint``, a training checkpoint or
+    weights file of a network, e.g. ``weights/uraft.pt``); "pipeline" — any trained or classical pipeline
+    from its ``checkpoint`` (e.g. a network followed by classical steps), reported under its own name;
+    "farneback", "dis", "demons", "identity". ``num_iters``: RAFT update iterations of a "uraft" network
+    (``None``: as trained); ``flow_init`` (a warm start, ``(H, W, 2)``, e.g. the previous frame's flow)
+    applies to every method but "identity".
     """
     return register_batch(
         reference[None] if isinstance(reference, np.ndarray) else reference,
@@ -53,7 +57,7 @@ def register_batch(
     deformeds: np.ndarray,
     method: str = "uraft",
     checkpoint: str | None = None,
-    num_iters: int = 12,
+    num_iters: int | None = None,
     flow_init: np.ndarray | None = None,
     batch_size: int = 8,
 ) -> np.ndarray:
@@ -83,15 +87,21 @@ def register_batch(
     return np.concatenate(out).astype(np.float32)
 
 
-def _registrar(method: str, checkpoint: str | None, num_iters: int) -> Registrar:
+def _registrar(method: str, checkpoint: str | None, num_iters: int | None) -> Registrar:
     if method in CLASSICAL:
         if checkpoint is not None:
-            raise ValueError(f"checkpoint: method={method!r} has no weights; a checkpoint is for 'uraft'")
+            raise ValueError(f"checkpoint: method={method!r} has no weights; a checkpoint is for 'uraft' or 'pipeline'")
         return CLASSICAL[method]()
-    if method != "uraft":
+    if method not in METHODS:
         raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
     if checkpoint is None:
-        raise ValueError("checkpoint: method='uraft' needs a trained checkpoint (outputs/.../checkpoints/*.ckpt)")
+        raise ValueError(f"checkpoint: method={method!r} needs a trained checkpoint or weights file (e.g. weights/uraft.pt)")
+    if method == "pipeline" and num_iters is not None:
+        raise ValueError("num_iters: applies to method='uraft'; a pipeline runs its stages as recorded")
+    target = str(read_checkpoint(checkpoint)["registrar"].get("target"))
+    if method == "uraft" and target != class_target(RAFTRegistrar):  # checked before anything is built
+        raise ValueError(f"checkpoint={checkpoint}: holds a {target.rpartition('.')[2]}, not the U-RAFT network alone; "
+                         "use method='pipeline' for it")
     return load_registrar(checkpoint, num_iters=num_iters)
 
 
@@ -132,8 +142,12 @@ def export_weights(checkpoint: str | Path, out_path: str | Path) -> Path:
 
 def registrar_record(net: Registrar) -> dict:
     """How to rebuild ``net`` (its class and its ``config``), as checkpoints record it for :func:`load_registrar`."""
-    cls = type(net)
-    return {"target": f"{cls.__module__}.{cls.__qualname__}", "kwargs": getattr(net, "config", {})}
+    return {"target": class_target(type(net)), "kwargs": getattr(net, "config", {})}
+
+
+def class_target(cls: type) -> str:
+    """The import path a :func:`registrar_record` names a registrar class by."""
+    return f"{cls.__module__}.{cls.__qualname__}"
 
 
 def build_registrar(record: Mapping) -> Registrar:
@@ -147,7 +161,20 @@ def build_registrar(record: Mapping) -> Registrar:
         raise ValueError(f"registrar: no registrar class {record['target']!r}") from None
     if not (isinstance(cls, type) and issubclass(cls, Registrar)):
         raise ValueError(f"registrar: {record['target']!r} is not a Registrar")
-    return cls(**dict(record.get("kwargs") or {}))
+    kwargs = dict(record.get("kwargs") or {})
+    try:
+        return cls(**kwargs)
+    except TypeError as err:  # a record of another usflow version, whose options this class no longer takes
+        raise ValueError(f"registrar: {record['target']} does not take the recorded options {sorted(kwargs)} ({err})") from None
+
+
+def frozen_registrar(checkpoint: str | Path) -> Registrar:
+    """:func:`load_registrar` with every parameter frozen: a trained network as a fixed pipeline stage (e.g. the
+    guide of a network trained on its output), which training leaves unchanged and in eval mode."""
+    net = load_registrar(checkpoint)
+    for p in net.parameters():
+        p.requires_grad_(False)
+    return net
 
 
 def load_registrar(checkpoint: str | Path, *, num_iters: int | None = None) -> Registrar:

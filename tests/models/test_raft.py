@@ -72,88 +72,23 @@ def test_weights_from_a_usflow_checkpoint(tmp_path):
         assert torch.equal(a, b), name
 
 
-def test_classical_initialiser_starts_from_its_flow():
-    ref, deformed, gt = _shifted_pair()
-    err = lambda f: float((f - gt)[..., 16:-16, 16:-16].norm(dim=1).mean())  # noqa: E731
-    plain = RAFTRegistrar(num_iters=1).eval()
-    refined = RAFTRegistrar(num_iters=1, init_method="dis").eval()
-    refined.load_state_dict(plain.state_dict())
-    with torch.no_grad():
-        assert err(refined(deformed, ref)) < 0.5 * err(plain(deformed, ref))
-    assert refined.config["init_method"] == "dis"
-    with pytest.raises(ValueError, match="init_method"):
-        RAFTRegistrar(init_method="lucas_kanade")
-    with pytest.raises(ValueError, match="init_options: .* without an init_method"):
-        RAFTRegistrar(init_options={"variational_alpha": 40.0})
-    tuned = RAFTRegistrar(num_iters=1, init_method="dis", init_options={"variational_alpha": 40.0})
-    assert tuned.initialiser._dis.getVariationalRefinementAlpha() == 40.0
-    assert tuned.config["init_options"] == {"variational_alpha": 40.0}
+def test_weights_from_a_pipeline_take_its_last_network(tmp_path):
+    """model.net.pretrained=<a pipeline's checkpoint> starts from that pipeline's last RAFT stage."""
+    from usflow.baselines import FlowSmoothing
+    from usflow.pipeline import Pipeline
+
+    torch.manual_seed(5)
+    first, last = RAFTRegistrar(num_iters=1), RAFTRegistrar(num_iters=1)
+    chain = save_registrar(Pipeline(stages=[first, FlowSmoothing(sigma=2.0), last]), tmp_path / "chain.pt")
+    loaded = RAFTRegistrar(pretrained=chain)
+    for (name, a), b in zip(last.raft.state_dict().items(), loaded.raft.state_dict().values()):
+        assert torch.equal(a, b), name
+    assert not all(torch.equal(a, b) for a, b in zip(first.raft.state_dict().values(), loaded.raft.state_dict().values()))
 
 
-def test_guide_seeds_the_classical_method_and_stays_frozen(tmp_path):
-    from usflow.baselines.opencv import DISRegistrar
-    from usflow.filters import gaussian_smooth
-    from usflow.registration import load_registrar
-
-    ref, deformed, _ = _shifted_pair()
-    torch.manual_seed(2)
-    guide_file = save_registrar(RAFTRegistrar(num_iters=2), tmp_path / "guide.pt")
-    guided = RAFTRegistrar(num_iters=1, init_method="dis", guide=guide_file, guide_sigma=4.0).train()
-    assert not guided.guide.training and not any(p.requires_grad for p in guided.guide.parameters())
-    assert guided.trainable and guided.config["guide"] == guided.guide.config
-    with torch.no_grad():
-        seed = gaussian_smooth(guided.guide(deformed, ref), 4.0)
-        expected = DISRegistrar()(deformed, ref, flow_init=seed)
-        torch.testing.assert_close(guided._initial_flow(deformed, ref), expected)
-    # a checkpoint of the guided network rebuilds it, guide weights included
-    rebuilt = load_registrar(save_registrar(guided, tmp_path / "guided.pt"))
-    guided.eval()
-    with torch.no_grad():
-        torch.testing.assert_close(rebuilt(deformed, ref), guided(deformed, ref))
-    with pytest.raises(ValueError, match="guide_sigma, output_sigma"):
-        RAFTRegistrar(output_sigma=-1.0)
-    classical = tmp_path / "dis.pt"
-    torch.save({"registrar": {"target": "usflow.baselines.opencv.DISRegistrar", "kwargs": {}}, "state_dict": {}}, classical)
-    with pytest.raises(ValueError, match="model.net.guide=.*expected a U-RAFT checkpoint"):
-        RAFTRegistrar(guide=str(classical))
-
-
-def test_output_smoothing_is_applied_to_every_iteration():
-    from usflow.filters import gaussian_smooth
-
-    ref, deformed, _ = _shifted_pair()
-    torch.manual_seed(3)
-    plain = RAFTRegistrar(num_iters=2).eval()
-    smooth = RAFTRegistrar(num_iters=2, output_sigma=3.0).eval()
-    smooth.load_state_dict(plain.state_dict())
-    with torch.no_grad():
-        for a, b in zip(plain.iterations(deformed, ref), smooth.iterations(deformed, ref)):
-            torch.testing.assert_close(b, gaussian_smooth(a, 3.0))
-            assert (b[..., 1:] - b[..., :-1]).abs().mean() < (a[..., 1:] - a[..., :-1]).abs().mean()
-
-
-def test_final_refinement_changes_the_output_not_the_iterations(tmp_path):
-    from usflow.baselines.opencv import VariationalRefinementRegistrar
-    from usflow.registration import load_registrar
-
-    ref, deformed, _ = _shifted_pair()
-    torch.manual_seed(4)
-    plain = RAFTRegistrar(num_iters=2).eval()
-    steps = [{"alpha": 20.0, "gamma": 0.0}, {"alpha": 12.0}]
-    polished = RAFTRegistrar(num_iters=2, final_refinement=steps).eval()
-    polished.load_state_dict(plain.state_dict())
-    assert polished.config["final_refinement"] == steps
-    with torch.no_grad():
-        for a, b in zip(plain.iterations(deformed, ref), polished.iterations(deformed, ref)):
-            torch.testing.assert_close(a, b)
-        last = plain(deformed, ref)
-        first = VariationalRefinementRegistrar(alpha=20.0, gamma=0.0)(deformed, ref, flow_init=last)
-        expected = VariationalRefinementRegistrar(alpha=12.0)(deformed, ref, flow_init=first)
-        assert not torch.allclose(first, last) and not torch.allclose(expected, first)  # both steps act, in order
-        torch.testing.assert_close(polished(deformed, ref), expected)
-        rebuilt = load_registrar(save_registrar(polished, tmp_path / "polished.pt"))
-        torch.testing.assert_close(rebuilt(deformed, ref), expected)
-    with pytest.raises(ValueError, match="iterations"):
-        RAFTRegistrar(final_refinement=[{"iterations": 0}])
-    with pytest.raises(ValueError, match="final_refinement: expected a list"):
-        RAFTRegistrar(final_refinement={"alpha": 12.0})
+def test_network_is_one_raft_pass_and_records_only_its_own_options():
+    net = RAFTRegistrar(num_iters=3)
+    assert net.config == {"variant": "raft_small", "num_iters": 3, "min_size": 128}
+    assert [type(m).__name__ for m in net.children()] == ["RAFT"]
+    with pytest.raises(TypeError, match="guide"):
+        RAFTRegistrar(guide="x.pt")  # combinations are pipelines (usflow.pipeline), not network options

@@ -33,7 +33,8 @@ class Registrar(nn.Module, ABC):
 
 class PairwiseRegistrar(Registrar):
     """A registrar defined on one numpy pair at a time (classical methods); batches are looped.
-    ``flow_init`` ``(B, 2, H, W)``: a warm start each method refines (e.g. a network's flow)."""
+    ``flow_init`` ``(B, 2, H, W)``: a warm start each method refines (e.g. a network's flow); a pair's all-zero
+    warm start counts as none, so a pipeline (identity → method) equals the method."""
 
     @abstractmethod
     def register_pair(self, deformed: np.ndarray, reference: np.ndarray, flow_init: np.ndarray | None = None) -> np.ndarray:
@@ -46,7 +47,8 @@ class PairwiseRegistrar(Registrar):
         check_flow_init(flow_init, deformed)
         to_u8 = lambda t: (t.detach().clamp(0, 1) * 255).round().to(torch.uint8).cpu().numpy()  # noqa: E731
         d, r = to_u8(deformed[:, 0]), to_u8(reference[:, 0])
-        inits = [None] * d.shape[0] if flow_init is None else [flow_to_numpy(f) for f in flow_init.detach().cpu()]
+        # a zero warm start is no warm start (OpenCV would otherwise take a slightly different path from zero)
+        inits = [None] * d.shape[0] if flow_init is None else [_nonzero_or_none(flow_to_numpy(f)) for f in flow_init.detach().cpu()]
         flows = [flow_to_torch(self.register_pair(d[i], r[i], inits[i])) for i in range(d.shape[0])]
         return torch.stack(flows).to(deformed.device)
 
@@ -63,6 +65,10 @@ class IdentityRegistrar(Registrar):
         check_pair_batch(deformed, reference)
         b, _, h, w = deformed.shape
         return deformed.new_zeros((b, 2, h, w))
+
+
+def _nonzero_or_none(flow: np.ndarray) -> np.ndarray | None:
+    return flow if flow.any() else None
 
 
 def check_pair_batch(deformed: torch.Tensor, reference: torch.Tensor) -> None:

@@ -99,7 +99,7 @@ class VariationalRefinementRegistrar(PairwiseRegistrar):
     Minimises ``delta`` · brightness constancy + ``gamma`` · gradient constancy + ``alpha`` · smoothness by
     ``iterations`` fixed-point steps, starting from ``flow_init`` (zero if none); the defaults are OpenCV's.
     It does no search: it only moves a flow that is already close, so it is a last step after a network
-    (``RAFTRegistrar``'s ``final_refinement``), matching the speckle within the flow's basin.
+    (a pipeline stage, :mod:`usflow.pipeline`), matching the speckle within the flow's basin.
     """
 
     def __init__(self, *, alpha: float = 20.0, delta: float = 5.0, gamma: float = 10.0, iterations: int = 5):
