@@ -136,3 +136,29 @@ def test_supervised_loss_decreases_and_masks_invalid_pixels():
         SupervisedFlowLoss()(net=RAFTRegistrar(num_iters=1), batch=_tiny_batch("us"))
     with pytest.raises(ValueError, match="gamma"):
         SupervisedFlowLoss(gamma=0.0)
+
+
+def test_known_motion_term_scores_the_network_on_the_known_pair():
+    """known_motion_weight adds RAFT's sequence L1 on the batch's known-motion pair (and needs one)."""
+    from usflow.losses.registration import sequence_flow_error
+
+    class Fixed(torch.nn.Module):
+        def iterations(self, deformed, reference):
+            return [torch.zeros(deformed.shape[0], 2, *deformed.shape[-2:]), deformed.new_ones(deformed.shape[0], 2, *deformed.shape[-2:])]
+
+    torch.manual_seed(0)
+    batch = {k: torch.rand(2, 1, 64, 64) for k in ("deformed", "reference", "known_deformed", "known_reference")}
+    batch["known_flow"] = torch.full((2, 2, 64, 64), 1.0)
+    batch["known_valid"] = torch.ones(2, 64, 64, dtype=torch.bool)
+    plain = UnsupervisedRegistrationLoss()(net=Fixed(), batch=batch)
+    with_term = UnsupervisedRegistrationLoss(known_motion_weight=0.5)(net=Fixed(), batch=batch)
+    # iteration 0 misses by 1 px per component (L1 2), the last one is exact: weights 0.8/1.8 and 1/1.8
+    assert abs(float(with_term["known_motion"]) - 2 * 0.8 / 1.8) < 1e-5
+    torch.testing.assert_close(with_term["loss"], plain["loss"] + 0.5 * with_term["known_motion"])
+    batch["known_valid"][:, :, :32] = False
+    flows = Fixed().iterations(batch["known_deformed"], batch["known_reference"])
+    torch.testing.assert_close(sequence_flow_error(flows, batch["known_flow"], batch["known_valid"], 0.8), with_term["known_motion"])
+    with pytest.raises(KeyError, match="data.known_motion"):
+        UnsupervisedRegistrationLoss(known_motion_weight=0.5)(net=Fixed(), batch={k: batch[k] for k in ("deformed", "reference")})
+    with pytest.raises(ValueError, match="known_motion_weight"):
+        UnsupervisedRegistrationLoss(known_motion_weight=-1.0)

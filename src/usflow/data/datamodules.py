@@ -20,6 +20,7 @@ from usflow.data.generate import (
     is_simulated,
     recorded_simulator_version,
 )
+from usflow.data.known_motion import KnownMotion, KnownMotionDataset
 from usflow.data.synthetic import SyntheticWarpDataset, WarpDistribution
 from usflow.sim import SIMULATOR_VERSION
 
@@ -149,6 +150,8 @@ class RegistrationDataModule(UltrasoundDataModule):
 
     ``train_pairs`` / ``val_pairs``: :class:`PairSpec` kwargs. ``test_pair_sets``: named PairSpecs, one
     test dataloader each (e.g. ``pairs_2N_10N`` and the harder ``pairs_2N_22N``); ``test_set_names`` lists them.
+    ``known_motion``: :class:`~usflow.data.known_motion.KnownMotion` kwargs (``{}``: the defaults) to add a
+    known-motion pair to every training item (self-supervision); ``None``: none.
     """
 
     def __init__(
@@ -160,11 +163,13 @@ class RegistrationDataModule(UltrasoundDataModule):
         test_pair_sets: dict[str, dict] | None = None,
         feature_radius: int | None = None,
         train_crop: int | None = None,
+        known_motion: dict | None = None,
         **kwargs,
     ):
         super().__init__(root, **kwargs)
         self.feature_radius = feature_radius
         self.train_crop = train_crop
+        self.known_motion = None if known_motion is None else KnownMotion(**_plain(known_motion))
         self.train_spec = PairSpec(**_plain(train_pairs or {"deformed_force_n": (4.0, 22.0)}))
         self.val_spec = PairSpec(**_plain(val_pairs or {}))
         sets = test_pair_sets or {"pairs_2N_10N": {}, "pairs_2N_22N": {"deformed_force_n": 22.0}}
@@ -177,7 +182,8 @@ class RegistrationDataModule(UltrasoundDataModule):
     def build(self, split: str) -> Dataset:
         spec = {"train": self.train_spec, "val": self.val_spec}[split]
         crop = self.train_crop if split == "train" else None
-        return ForcePairDataset(self.split_sequences(split), spec, feature_radius=self.feature_radius, crop_size=crop)
+        pairs = ForcePairDataset(self.split_sequences(split), spec, feature_radius=self.feature_radius, crop_size=crop)
+        return KnownMotionDataset(pairs, self.known_motion) if split == "train" and self.known_motion else pairs
 
     def test_dataloader(self) -> list[DataLoader]:
         test = self.split_sequences("test")

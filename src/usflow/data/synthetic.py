@@ -133,7 +133,7 @@ class SyntheticWarpDataset(Dataset):
         reference = self.sequences[s].load_image(i)
         h, w = reference.shape
         flow = random_smooth_flow(h, w, rng, self.distribution)
-        deformed = _decorrelate(warp(reference, flow), rng, self.distribution.decorrelation)
+        deformed = decorrelate_speckle(warp(reference, flow), rng, self.distribution.decorrelation)
         deformed = _photometric(deformed, rng, self.distribution.noise)
         reference = _photometric(reference, rng, self.distribution.noise, blur=False)
         item = {
@@ -148,7 +148,7 @@ class SyntheticWarpDataset(Dataset):
         return item
 
 
-def _decorrelate(image: np.ndarray, rng: np.random.Generator, amplitude: float) -> np.ndarray:
+def decorrelate_speckle(image: np.ndarray, rng: np.random.Generator, amplitude: float) -> np.ndarray:
     """``image · max(0, 1 + a·n)``: a partial re-draw of the speckle, ``a ~ U(0, amplitude)`` (module docstring)."""
     if amplitude == 0:
         return image

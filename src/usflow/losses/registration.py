@@ -15,6 +15,12 @@ over the images as they are and Gaussian-blurred copies (σ in px). The gradient
 image only points the right way within about a speckle grain (2–3 px); blurred copies widen that
 capture range, which a network trained from scratch (no KITTI weights) needs for the 15–30 px
 displacements of 10–22 N compressions.
+
+``known_motion_weight`` (usflow's addition, default 0 = the thesis's loss): adds that weight times RAFT's L1
+sequence error on the batch's known-motion pair (``known_*`` entries, :mod:`usflow.data.known_motion`: a
+training image and a copy moved by a flow drawn by the data pipeline, zero and pure shifts included). It is
+self-supervision — the flow is known by construction, never the simulator's ground truth — and it keeps the
+network from answering every pair with the compression's typical shape.
 """
 
 from __future__ import annotations
@@ -37,8 +43,19 @@ class UnsupervisedRegistrationLoss(nn.Module):
     :class:`usflow.models.raft.RAFTRegistrar`); a plain registrar is treated as one iteration.
     """
 
-    def __init__(self, *, kind: str = "us", beta: float = 0.85, gamma: float = 0.8, blur_sigmas: tuple[float, ...] = ()):
+    def __init__(
+        self,
+        *,
+        kind: str = "us",
+        beta: float = 0.85,
+        gamma: float = 0.8,
+        blur_sigmas: tuple[float, ...] = (),
+        known_motion_weight: float = 0.0,
+    ):
         super().__init__()
+        if known_motion_weight < 0:
+            raise ValueError(f"known_motion_weight: expected a weight >= 0, got {known_motion_weight}")
+        self.known_motion_weight = float(known_motion_weight)
         if kind not in KINDS:
             raise ValueError(f"kind: expected one of {', '.join(KINDS)}, got {kind!r}")
         if not 0.0 <= beta <= 1.0:
@@ -62,7 +79,17 @@ class UnsupervisedRegistrationLoss(nn.Module):
             sim, smooth = self._sequence(i_r, reconstructed_d, flows_rd, m_r)
             out["cycle"] = self.beta * sim + (1 - self.beta) * smooth
             out["loss"] = out["loss"] + out["cycle"]
+        if self.known_motion_weight > 0:
+            out["known_motion"] = self._known_motion(net, batch)
+            out["loss"] = out["loss"] + self.known_motion_weight * out["known_motion"]
         return out
+
+    def _known_motion(self, net, batch) -> torch.Tensor:
+        """RAFT's sequence L1 error on the known-motion pair."""
+        if "known_flow" not in batch:
+            raise KeyError("known_motion_weight > 0 needs known-motion pairs in the batch: set data.known_motion (e.g. {})")
+        flows = iteration_flows(net, batch["known_deformed"], batch["known_reference"])
+        return sequence_flow_error(flows, batch["known_flow"], batch["known_valid"], self.gamma)
 
     def _sequence(self, target, source, flows, feature_map):
         """Weighted over iterations: (1 − MS-SSIM(target·M, warp(source, u)·M), L_smooth(u))."""
@@ -96,6 +123,18 @@ def sequence_weights(n: int, gamma: float) -> torch.Tensor:
     """RAFT's per-iteration weights ``γ^(n−1−i)``, ``(n,)``, normalised to sum to 1."""
     weights = torch.tensor([gamma ** (n - 1 - i) for i in range(n)])
     return weights / weights.sum()
+
+
+def sequence_flow_error(flows: list[torch.Tensor], target: torch.Tensor, valid: torch.Tensor | None, gamma: float) -> torch.Tensor:
+    """RAFT's sequence loss: ``Σ_i w_i · mean over valid pixels of ‖u_i − target‖₁`` (:func:`sequence_weights`);
+    ``flows``: ``(B, 2, H, W)`` per iteration, ``target`` ``(B, 2, H, W)``, ``valid`` ``(B, H, W)`` bool or ``None``."""
+    valid = torch.ones_like(target[:, 0], dtype=torch.bool) if valid is None else valid
+    weight = valid.float()
+    count = weight.sum().clamp(min=1.0)
+    loss = 0.0
+    for w, flow in zip(sequence_weights(len(flows), gamma), flows):
+        loss = loss + w * ((flow - target).abs().sum(dim=1) * weight).sum() / count
+    return loss
 
 
 def iteration_flows(net, deformed, reference) -> list[torch.Tensor]:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from usflow.losses.registration import check_decay, iteration_flows, sequence_weights
+from usflow.losses.registration import check_decay, iteration_flows, sequence_flow_error
 
 
 class SupervisedFlowLoss(nn.Module):
@@ -28,11 +28,9 @@ class SupervisedFlowLoss(nn.Module):
         if "flow" not in batch:
             raise KeyError("supervised flow loss needs ground-truth 'flow' in the batch (data=synthetic_warps)")
         gt = batch["flow"]
-        valid = batch.get("valid", torch.ones_like(gt[:, 0], dtype=torch.bool)).float()
-        count = valid.sum().clamp(min=1.0)
+        valid = batch.get("valid")
         flows = iteration_flows(net, batch["deformed"], batch["reference"])
-        loss = 0.0
-        for w, flow in zip(sequence_weights(len(flows), self.gamma), flows):
-            loss = loss + w * ((flow - gt).abs().sum(dim=1) * valid).sum() / count
-        epe = (torch.linalg.vector_norm(flows[-1].detach() - gt, dim=1) * valid).sum() / count
+        loss = sequence_flow_error(flows, gt, valid, self.gamma)
+        weight = torch.ones_like(gt[:, 0]) if valid is None else valid.float()
+        epe = (torch.linalg.vector_norm(flows[-1].detach() - gt, dim=1) * weight).sum() / weight.sum().clamp(min=1.0)
         return {"loss": loss, "epe": epe}

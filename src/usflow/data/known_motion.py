@@ -1,0 +1,101 @@
+"""Known-motion pairs for self-supervision: a training image and a copy of it moved by a flow drawn here.
+
+A network trained only by photometric losses on compressions that look alike at every location can learn
+the compression's typical shape instead of reading the motion from the images (a template): it then reports
+motion between two identical frames. Each training item therefore gets a second pair made from its own
+reference image alone:
+
+* ``known_reference``: the image with independent noise;
+* ``known_deformed``: the image moved by a flow ``v`` (``deformed(x) = image(x + v(x))``), with other noise;
+* ``known_flow`` ``(2, S, S)`` = ``v`` and ``known_valid`` ``(S, S)`` (``v``'s source lies inside the image).
+
+``v`` is zero (probability ``p_zero``: two noisy copies of one frame), a constant sub-pixel shift
+(``p_shift``, each axis uniform in ±``shift_px``), or else a random smooth deformation
+(:func:`usflow.data.synthetic.random_smooth_flow` with ``warps``, its speckle partly re-drawn). ``v`` is known by
+construction — it is not the simulator's ground truth, and the same pairs can be made from real scans. The
+loss (:class:`usflow.losses.registration.UnsupervisedRegistrationLoss`, ``known_motion_weight``) asks the network
+for ``v``: a flow that depends on what moved, not on the anatomy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from usflow.data.synthetic import WarpDistribution, decorrelate_speckle, random_smooth_flow
+from usflow.flow import flow_to_torch, source_inside, warp
+
+KEYS = ("known_reference", "known_deformed", "known_flow", "known_valid")
+
+# small smooth deformations of a training crop: the photometric loss covers the large compressions
+SMALL_WARPS = WarpDistribution(scale_x=0.05, scale_y=0.1, rotation_deg=2.0, translation_px=6.0, field_px=3.0,
+                               grid=4, n_bumps=1, bump_px=4.0, decorrelation=0.2, noise=0.0)
+
+
+@dataclass(frozen=True)
+class KnownMotion:
+    """How the known motion ``v`` is drawn (module docstring); ``noise``: the largest std of the independent
+    Gaussian noise added to each image, in [0, 1] grey units (0.01 ≈ 2.5 of 255 levels); ``warps``: a
+    :class:`WarpDistribution`, or a dict of the settings that differ from :data:`SMALL_WARPS`."""
+
+    p_zero: float = 0.25
+    p_shift: float = 0.25
+    shift_px: float = 4.0
+    noise: float = 0.01
+    warps: WarpDistribution = field(default_factory=lambda: SMALL_WARPS)
+
+    def __post_init__(self):
+        if min(self.p_zero, self.p_shift) < 0 or self.p_zero + self.p_shift > 1:
+            raise ValueError(f"p_zero, p_shift: expected probabilities summing to <= 1, got {self.p_zero}, {self.p_shift}")
+        if self.shift_px < 0 or self.noise < 0:
+            raise ValueError(f"shift_px, noise: expected >= 0, got {self.shift_px}, {self.noise}")
+        if isinstance(self.warps, dict):  # settings given in a config change SMALL_WARPS, the rest stay
+            object.__setattr__(self, "warps", replace(SMALL_WARPS, **self.warps))
+
+
+def known_motion_pair(image: np.ndarray, rng: np.random.Generator, motion: KnownMotion = KnownMotion()) -> dict[str, np.ndarray]:
+    """One pair from an ``(H, W)`` float image in [0, 1]: ``reference``, ``deformed`` ``(H, W)``, ``flow``
+    ``(H, W, 2)`` (``v``, project convention) and ``valid`` ``(H, W)`` bool."""
+    h, w = image.shape
+    draw = rng.uniform()
+    if draw < motion.p_zero:
+        flow = np.zeros((h, w, 2), np.float32)
+    elif draw < motion.p_zero + motion.p_shift:
+        flow = np.broadcast_to(rng.uniform(-motion.shift_px, motion.shift_px, size=2), (h, w, 2)).astype(np.float32)
+    else:
+        flow = random_smooth_flow(h, w, rng, motion.warps)
+    deformed = image.astype(np.float32)  # zero motion: the very same image
+    if flow.any():
+        deformed = decorrelate_speckle(warp(deformed, flow), rng, motion.warps.decorrelation)
+
+    def noisy(a: np.ndarray) -> np.ndarray:
+        return np.clip(a + rng.normal(0.0, rng.uniform(0.0, motion.noise), size=a.shape), 0.0, 1.0).astype(np.float32)
+
+    return {"reference": noisy(image), "deformed": noisy(deformed), "flow": flow, "valid": source_inside(flow)}
+
+
+class KnownMotionDataset(Dataset):
+    """``dataset``'s items, each with a known-motion pair made from its ``reference`` (:data:`KEYS`; module
+    docstring). Random from torch's generator, so a seeded training run draws the same pairs."""
+
+    def __init__(self, dataset: Dataset, motion: KnownMotion = KnownMotion()):
+        self.dataset = dataset
+        self.motion = motion
+
+    def __len__(self) -> int:
+        return len(self.dataset)
+
+    def __getitem__(self, index: int) -> dict:
+        item = dict(self.dataset[index])
+        rng = np.random.default_rng(int(torch.randint(0, 2**62, ())))
+        pair = known_motion_pair(item["reference"][0].numpy(), rng, self.motion)
+        item.update({
+            "known_reference": torch.from_numpy(pair["reference"])[None],
+            "known_deformed": torch.from_numpy(pair["deformed"])[None],
+            "known_flow": flow_to_torch(pair["flow"]),
+            "known_valid": torch.from_numpy(pair["valid"]),
+        })
+        return item

@@ -1,0 +1,77 @@
+"""Registration checks whose answer is known on any image, real scans included.
+
+From one frame: two identical copies (the answer is zero motion), two copies with independent noise (zero),
+a copy shifted by a constant sub-pixel vector, and a copy moved by a smooth warp. A network that reports
+motion between identical frames has learnt a typical motion (a template), not registration. Unlike flow
+error, these checks need no ground truth from the scanner, so they can be run on real data and used to
+choose between networks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from scipy.ndimage import gaussian_filter
+
+from usflow.flow import flow_to_numpy, source_inside, warp
+
+CHECKS = ("identical_px", "noisy_copies_px", "shift_error_px", "warp_error_px")
+
+
+def smooth_warp(shape: tuple[int, int], rng: np.random.Generator, max_px: float) -> np.ndarray:
+    """A smooth random displacement field ``(H, W, 2)`` float32 whose largest |component| is ``max_px``
+    (independent Gaussian noise per channel, blurred by a sixth of the image side)."""
+    h, w = shape
+    field = gaussian_filter(rng.standard_normal((h, w, 2)), sigma=(h / 6, w / 6, 0))
+    return (field / np.abs(field).max() * max_px).astype(np.float32)
+
+
+@torch.no_grad()
+def known_motion_checks(
+    registrar,
+    image: np.ndarray,
+    *,
+    noise_grey: float = 2.0,
+    shift_px: tuple[float, float] = (2.0, -1.0),
+    warp_px: float = 4.0,
+    margin: int = 8,
+    seed: int = 0,
+) -> dict[str, float]:
+    """Mean errors in px of ``registrar`` (``(deformed, reference)`` ``(1, 1, H, W)`` → ``(1, 2, H, W)``) on
+    pairs made from ``image`` ``(H, W)`` (uint8, or float in [0, 1]):
+
+    * ``identical_px``: mean |u| between two identical copies;
+    * ``noisy_copies_px``: mean |u| between two copies with independent Gaussian noise of ``noise_grey``
+      grey levels (of 255);
+    * ``shift_error_px``: mean |u − s| for a copy moved by the constant ``shift_px`` = (dx, dy);
+    * ``warp_error_px``: mean |u − v| for a copy moved by a smooth warp ``v`` of at most ``warp_px``.
+
+    Errors are averaged over pixels ``margin`` px inside the image whose moved source lies inside it.
+    """
+    reference = np.asarray(image, np.float32) / (255.0 if np.asarray(image).dtype == np.uint8 else 1.0)
+    if reference.ndim != 2:
+        raise ValueError(f"image: expected one 2-D grayscale frame (H, W), got shape {reference.shape}")
+    rng = np.random.default_rng(seed)
+    inner = np.zeros(reference.shape, bool)
+    inner[margin:-margin, margin:-margin] = True
+
+    def flow_of(deformed: np.ndarray, ref: np.ndarray) -> np.ndarray:
+        as_t = lambda a: torch.from_numpy(np.clip(a, 0, 1).astype(np.float32))[None, None]  # noqa: E731
+        return flow_to_numpy(registrar(as_t(deformed), as_t(ref))[0])
+
+    def noisy(a: np.ndarray) -> np.ndarray:
+        return a + rng.normal(0.0, noise_grey / 255.0, a.shape).astype(np.float32)
+
+    def error(flow: np.ndarray, truth: np.ndarray) -> float:
+        keep = inner & source_inside(truth)
+        return float(np.linalg.norm(flow - truth, axis=-1)[keep].mean())
+
+    zero = np.zeros((*reference.shape, 2), np.float32)
+    shift = np.broadcast_to(np.asarray(shift_px, np.float32), zero.shape).copy()
+    smooth = smooth_warp(reference.shape, rng, warp_px)
+    return {
+        "identical_px": error(flow_of(reference, reference), zero),
+        "noisy_copies_px": error(flow_of(noisy(reference), noisy(reference)), zero),
+        "shift_error_px": error(flow_of(warp(reference, shift), reference), shift),
+        "warp_error_px": error(flow_of(warp(reference, smooth), reference), smooth),
+    }

@@ -1,0 +1,46 @@
+"""The known-answer checks of usflow.eval.known_motion: they pass for a correct registrar and catch a template."""
+
+import numpy as np
+import torch
+from scipy.ndimage import gaussian_filter
+
+from usflow.baselines import FarnebackRegistrar, IdentityRegistrar
+from usflow.eval.known_motion import CHECKS, known_motion_checks, smooth_warp
+
+
+def _frame(seed=0, shape=(96, 112)):
+    rng = np.random.default_rng(seed)
+    img = gaussian_filter(rng.random(shape), 1.5)
+    return np.rint((img - img.min()) / np.ptp(img) * 255).astype(np.uint8)
+
+
+class Template(torch.nn.Module):
+    """Always the same flow, whatever the images: what a network that learnt a template does."""
+
+    def forward(self, deformed, reference):
+        flow = torch.zeros(deformed.shape[0], 2, *deformed.shape[-2:])
+        flow[:, 1] = 3.0
+        return flow
+
+
+def test_identity_passes_the_zero_checks_and_fails_the_moving_ones():
+    result = known_motion_checks(IdentityRegistrar(), _frame())
+    assert set(result) == set(CHECKS)
+    assert result["identical_px"] == 0 and result["noisy_copies_px"] == 0
+    assert abs(result["shift_error_px"] - np.hypot(2.0, 1.0)) < 1e-5 and result["warp_error_px"] > 0.5
+
+
+def test_a_classical_method_recovers_the_known_motions():
+    result = known_motion_checks(FarnebackRegistrar(), _frame(1))
+    assert result["identical_px"] < 0.01 and result["noisy_copies_px"] < 0.2
+    assert result["shift_error_px"] < 0.3 and result["warp_error_px"] < 0.6
+
+
+def test_a_template_is_caught():
+    result = known_motion_checks(Template(), _frame(2))
+    assert abs(result["identical_px"] - 3.0) < 1e-5 and abs(result["noisy_copies_px"] - 3.0) < 1e-5
+
+
+def test_smooth_warp_reaches_its_amplitude():
+    field = smooth_warp((64, 80), np.random.default_rng(0), 4.0)
+    assert field.shape == (64, 80, 2) and abs(np.abs(field).max() - 4.0) < 1e-5
