@@ -11,7 +11,9 @@ from usflow.data.format import read_dataset
 from usflow.flow import source_inside
 from usflow.pipeline import Pipeline
 
-OTHER_METHODS = ["~methods.farneback", "~methods.dis", "~methods.dis_full_resolution", "~methods.demons"]
+OTHER_METHODS = [f"~methods.{m}" for m in (
+    "farneback", "farneback_by_epe", "farneback_by_criterion", "dis", "dis_by_epe", "dis_by_criterion",
+    "demons", "demons_by_epe", "demons_by_criterion", "classical_chain_by_criterion")]
 
 
 def _hand_epe_of_the_mean_train_flow(root) -> float:
@@ -26,9 +28,9 @@ def _hand_epe_of_the_mean_train_flow(root) -> float:
 def test_mean_field_and_classical_chain_rows(tiny_dataset, tmp_path):
     overrides = [f"data.root={tiny_dataset}", TINY_PAIRS, "callbacks=none", *OTHER_METHODS]
     cfg = _compose("eval", overrides, tmp_path / "eval")
-    assert list(cfg.methods) == ["identity", "mean_field", "classical_chain"]
+    assert list(cfg.methods) == ["identity", "mean_field", "classical_chain_by_epe"]
     rows = evaluate(cfg)
-    by = {(r["method"], r["pair_set"]): r for r in rows}
+    by = {(r["method"].replace("_by_epe", ""), r["pair_set"]): r for r in rows}
     assert {m for m, _ in by} == {"identity", "mean_field", "classical_chain", "ground truth"}
     hand = _hand_epe_of_the_mean_train_flow(tiny_dataset)
     assert np.isclose(by[("mean_field", "pairs_2N_10N")]["epe"], hand, atol=1e-5)
@@ -44,7 +46,9 @@ def test_the_configs_build_the_prior_on_the_train_split_and_the_chain_as_a_pipel
     prior = instantiate(cfg.methods.mean_field).net
     assert isinstance(prior, MeanFieldPrior) and prior.config["reference_force_n"] == 2.0
     assert prior.forces.tolist() == [4.0, 6.0, 8.0, 10.0, 12.0]  # the train split's deformed forces (3..22 N)
-    chain = instantiate(cfg.methods.classical_chain)
-    assert chain.name == "classical_chain" and isinstance(chain.net, Pipeline)
+    chain = instantiate(cfg.methods.classical_chain_by_epe)
+    assert chain.name == "classical_chain_by_epe" and isinstance(chain.net, Pipeline)
     assert [type(s) for s in chain.net.stages] == [DISRegistrar, DISRegistrar, VariationalRefinementRegistrar]
     assert [s.config.get("finest_scale") for s in chain.net.stages[:2]] == [None, 0]
+    # the settings tuned on validation (docs/registration.md), not the registrars' defaults
+    assert chain.net.stages[1].config["variational_alpha"] == 40.0 and chain.net.stages[2].config["alpha"] == 20.0
