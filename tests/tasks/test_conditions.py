@@ -2,7 +2,6 @@
 
 import lightning as L
 import pytest
-import torch
 
 from usflow.baselines import FarnebackRegistrar
 from usflow.baselines.base import Registrar

@@ -73,3 +73,20 @@ def test_classical_model_is_not_trainable():
 def test_registrar_rejects_bad_shapes():
     with pytest.raises(ValueError, match=r"\(B, 1, H, W\)"):
         FarnebackRegistrar()(torch.zeros(1, 3, 32, 32), torch.zeros(1, 3, 32, 32))
+
+
+def test_checkpoints_record_the_simulator_version_of_their_training_data():
+    """on_save_checkpoint: the registrar record always; the phantom version only when the data has one."""
+    from types import SimpleNamespace
+
+    from usflow.baselines import DISRegistrar
+    from usflow.tasks.registration import RegistrationTask
+
+    task = RegistrationTask(DISRegistrar(), name="dis")
+    for generator, expected in (({"name": "usflow.sim", "simulator_version": 2}, 2), ({"name": "scanner"}, None)):
+        dataset = SimpleNamespace(info=SimpleNamespace(generator=generator))
+        task._trainer = SimpleNamespace(datamodule=SimpleNamespace(dataset=dataset))
+        checkpoint = {}
+        task.on_save_checkpoint(checkpoint)
+        assert checkpoint["registrar"]["target"].endswith("DISRegistrar")
+        assert checkpoint.get("simulator_version") == expected

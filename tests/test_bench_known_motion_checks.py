@@ -1,0 +1,41 @@
+"""bench/known_motion_checks.py: the known-answer table of registrars on the clinical crops."""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from usflow.models.raft import RAFTRegistrar
+
+from .conftest import save_registrar
+
+SCRIPT = Path(__file__).resolve().parents[1] / "bench" / "known_motion_checks.py"
+
+
+@pytest.fixture
+def checks(monkeypatch):
+    spec = importlib.util.spec_from_file_location("known_motion_checks", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+
+    def run(*argv):
+        monkeypatch.setattr(sys, "argv", ["known_motion_checks.py", *argv])
+        module.main()
+
+    return run
+
+
+def test_table_of_classical_and_trained_registrars(checks, tmp_path):
+    torch.manual_seed(0)
+    net = save_registrar(RAFTRegistrar(num_iters=1), tmp_path / "net.pt")
+    out = tmp_path / "checks.md"
+    checks(net, "--classical", "identity", "--out", str(out))
+    rows = {line.split("|")[1].strip(): [float(c) for c in line.split("|")[2:-1]]
+            for line in out.read_text().splitlines() if line.startswith("| ") and "registrar" not in line}
+    assert set(rows) == {"identity", "net"}
+    assert rows["identity"][:2] == [0.0, 0.0] and rows["identity"][2] > 2.0  # no motion found: the shift's whole size
+    assert "3 real frames" in out.read_text()
+    with pytest.raises(SystemExit):
+        checks("--classical", "identity", "--out", str(out))  # never overwritten
