@@ -7,15 +7,14 @@ that is ``deformed(x) ≈ reference(x + d(x))``; with unit spacing ``d`` is in p
 
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
-import SimpleITK as sitk
 
 from usflow.baselines.base import PairwiseRegistrar
 
-_FILTERS = {
-    "symmetric": sitk.FastSymmetricForcesDemonsRegistrationFilter,
-    "diffeomorphic": sitk.DiffeomorphicDemonsRegistrationFilter,
-}
+# SimpleITK's filter per variant; SimpleITK is imported when Demons first runs, so usflow imports without it
+_FILTERS = {"symmetric": "FastSymmetricForcesDemonsRegistrationFilter", "diffeomorphic": "DiffeomorphicDemonsRegistrationFilter"}
 
 
 class DemonsRegistrar(PairwiseRegistrar):
@@ -31,13 +30,14 @@ class DemonsRegistrar(PairwiseRegistrar):
         self.config = dict(variant=variant, iterations=iterations, smoothing_sigma=smoothing_sigma, levels=levels)
 
     def register_pair(self, deformed: np.ndarray, reference: np.ndarray, flow_init: np.ndarray | None = None) -> np.ndarray:
+        sitk = _simpleitk()
         fixed = sitk.GetImageFromArray(deformed.astype(np.float32) / 255.0)
         moving = sitk.GetImageFromArray(reference.astype(np.float32) / 255.0)
         field = None if flow_init is None else sitk.GetImageFromArray(flow_init.astype(np.float64), isVector=True)
         for level in reversed(range(self.levels)):
             factor = 2**level
             f, m = (sitk.Shrink(img, [factor, factor]) if factor > 1 else img for img in (fixed, moving))
-            demons = _FILTERS[self.variant]()
+            demons = getattr(sitk, _FILTERS[self.variant])()
             demons.SetNumberOfIterations(self.iterations)
             demons.SetStandardDeviations(self.smoothing_sigma)
             init = _resample_field(field, f) if field is not None else None
@@ -45,6 +45,15 @@ class DemonsRegistrar(PairwiseRegistrar):
         return sitk.GetArrayFromImage(field).astype(np.float32)
 
 
-def _resample_field(field: sitk.Image, like: sitk.Image) -> sitk.Image:
-    """Upsample a coarser displacement field onto ``like``'s grid (physical units carry over)."""
+def _resample_field(field, like):
+    """Upsample a coarser SimpleITK displacement field onto the grid of the image ``like`` (physical units carry over)."""
+    sitk = _simpleitk()
     return sitk.Resample(field, like, sitk.Transform(), sitk.sitkLinear, 0.0, field.GetPixelID())
+
+
+def _simpleitk():
+    """The SimpleITK module, or a one-line error saying how to get it."""
+    try:
+        return importlib.import_module("SimpleITK")
+    except ImportError:
+        raise ImportError("method demons needs SimpleITK: pip install simpleitk") from None

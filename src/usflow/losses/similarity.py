@@ -25,8 +25,12 @@ def ms_ssim_loss(a: torch.Tensor, b: torch.Tensor, *, win_size: int = 11) -> tor
 
     Fallback for images too small for the window: the window shrinks (11 → 9 → … → 3) until MS-SSIM
     accepts the size (≥ 49 px side for 3 px); below that, single-scale SSIM with a 3-px window.
+    Always computed in float32, also under mixed precision: SSIM's variances are differences of means of
+    squares, which bfloat16's 8-bit mantissa would cancel away.
     """
     win = ms_ssim_window(min(a.shape[-2:]), win_size)
-    if win is None:
-        return 1.0 - ssim(a, b, data_range=1.0, win_size=3)
-    return 1.0 - ms_ssim(a, b, data_range=1.0, win_size=win)
+    with torch.autocast(a.device.type, enabled=False):
+        a, b = a.float(), b.float()
+        if win is None:
+            return 1.0 - ssim(a, b, data_range=1.0, win_size=3)
+        return 1.0 - ms_ssim(a, b, data_range=1.0, win_size=win)
