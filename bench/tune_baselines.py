@@ -125,6 +125,18 @@ def label(method: str, setting: dict) -> str:
     return f"{method} ({', '.join(f'{k}={v}' for k, v in setting.items())})" if setting else f"{method} (default)"
 
 
+def grids_with(changes: list[str]) -> dict[str, dict[str, list]]:
+    """:data:`GRIDS` with ``FAMILY.ARG=V1,V2`` changes (values read as YAML scalars); a one-line error otherwise."""
+    grids = {family: dict(grid) for family, grid in GRIDS.items()}
+    for change in changes:
+        key, _, values = change.partition("=")
+        family, _, arg = key.partition(".")
+        if family not in grids or not arg or not values:
+            raise ValueError(f"--grid {change!r}: expected FAMILY.ARG=V1,V2 with FAMILY one of {', '.join(grids)}")
+        grids[family][arg] = [yaml.safe_load(v) for v in values.split(",")]
+    return grids
+
+
 def grid_settings(grid: dict[str, list]) -> list[dict]:
     return [dict(zip(grid, combo)) for combo in itertools.product(*grid.values())]
 
@@ -140,10 +152,10 @@ def validate(net: Registrar, val: list[dict]) -> dict[str, list[float]]:
     return {**metrics, **score_registrar(net, val, forward_flows=flows)}
 
 
-def tune(family: str, val: list[dict]) -> Tuning:
-    """Every setting of ``family``'s grid and its default scored on ``val``; the grid's choices by EPE and by
-    the criterion."""
-    settings, build = grid_settings(GRIDS[family]), FAMILIES[family]
+def tune(family: str, val: list[dict], grid: dict[str, list] | None = None) -> Tuning:
+    """Every setting of ``family``'s grid (``grid``, default :data:`GRIDS`) and its default scored on ``val``;
+    the grid's choices by EPE and by the criterion."""
+    settings, build = grid_settings(grid or GRIDS[family]), FAMILIES[family]
     scores = [(label(family, s), validate(build(**s), val))
               for s in tqdm(settings, desc=f"tuning {family}", unit="setting")]
     epes, criteria = [mean(v, "epe") for _, v in scores], [mean(v, "selection_score") for _, v in scores]
@@ -268,6 +280,8 @@ def main() -> None:
     parser.add_argument("--out", default="outputs/tune_baselines", help="output folder (must not exist)")
     parser.add_argument("--val-forces", nargs="+", type=float, default=[6.0, 10.0, 14.0], metavar="N",
                         help="validation pairs: 2 N against each of these forces")
+    parser.add_argument("--grid", nargs="*", default=[], metavar="FAMILY.ARG=V1,V2",
+                        help="replace one argument's values in a family's grid, e.g. demons.iterations=200,500")
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("overrides", nargs="*", help="hydra overrides of eval.py's config (data.root=DIR, ...)")
     args = parser.parse_args()
@@ -282,6 +296,10 @@ def main() -> None:
     missing = [c for c in args.checkpoint if not Path(c).is_file()]
     if missing:
         parser.error(f"--checkpoint {missing[0]}: no such file (expected a U-RAFT checkpoint)")
+    try:
+        grids = grids_with(args.grid)
+    except ValueError as error:
+        parser.error(str(error))
     torch.set_num_threads(args.threads)
     cv2.setNumThreads(args.threads)  # the classical methods' own thread pools, so ms/pair is at --threads
     sitk.ProcessObject.SetGlobalDefaultNumberOfThreads(args.threads)
@@ -303,7 +321,7 @@ def main() -> None:
     truth_ssim = float(torch.cat([registration_metrics(b, b["flow"])["ssim"] for b in val]).mean())
     chosen: dict[str, tuple[str, Registrar]] = {}  # table name → (setting, registrar) measured on the test sets
     points: dict[str, list[dict]] = {}  # figure group → mean validation scores
-    tunings = [tune(family, val) for family in args.methods]
+    tunings = [tune(family, val, grids[family]) for family in args.methods]
     for t in tunings:
         build = FAMILIES[t.family]
         chosen[label(t.family, {})] = (label(t.family, {}), build())

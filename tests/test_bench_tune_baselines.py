@@ -103,3 +103,15 @@ def test_checkpoints_are_scored_beside_the_families(tune, tiny_dataset, tmp_path
             tune(*argv, "--out", str(tmp_path / "bad"))
         assert message in capsys.readouterr().err
     assert not (tmp_path / "bad").exists()
+
+
+def test_grid_changes_replace_one_arguments_values(tune, tiny_dataset, tmp_path, capsys):
+    out = tmp_path / "tuned"
+    tune("--methods", "dis", "--val-forces", "6", "--grid", "dis.variational_alpha=5.0,50.0",
+         "--out", str(out), f"data.root={tiny_dataset}", TINY_PAIRS)
+    text = (out / "validation.md").read_text()
+    assert "variational_alpha=5.0" in text and "variational_alpha=50.0" in text
+    for bad in ("dis=3", "flownet.x=1", "dis.alpha"):
+        with pytest.raises(SystemExit):
+            tune("--methods", "dis", "--grid", bad, "--out", str(tmp_path / "bad"))
+        assert "--grid" in capsys.readouterr().err
