@@ -1,7 +1,7 @@
 """Does a registrar read motion from the images, or answer with a template? Checks with a known answer.
 
     .venv/bin/python bench/known_motion_checks.py CHECKPOINT ... [--classical farneback dis] [--out FILE.md]
-        [--frames real|validation] [--threads 1]
+        [--frames real|validation] [--threads 1] [--figure FILE.png]
 
 For each registrar (a usflow checkpoint or weights file: a network or a pipeline; or a classical method by
 name) and each frame, :func:`usflow.eval.known_motion.known_motion_checks`: mean |u| between two identical
@@ -9,7 +9,9 @@ copies and between two copies with independent noise (σ = 2 grey levels), and t
 (+2, −1) px shift and on a smooth warp of up to 4 px. ``--frames real``: the clinical crops of
 ``shared/data/real_frames.npz`` (reported only, never used to choose anything); ``validation``: the 2 N frame
 of each validation location of the phantom default (what a choice may look at). Prints a Markdown table
-(mean over frames, and the worst frame) and writes it to ``--out`` when given (never overwritten).
+(mean over frames, and the worst frame) and writes it to ``--out`` when given (never overwritten);
+``--figure``: per registrar, the motion |u| it reports between two identical copies of the first frame
+(a template shows as structure where there should be none).
 """
 
 from __future__ import annotations
@@ -17,11 +19,16 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
-import torch
+import matplotlib
 
-from usflow.eval.known_motion import CHECKS, known_motion_checks
-from usflow.registration import CLASSICAL, load_registrar, read_checkpoint
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+from usflow.eval.known_motion import CHECKS, known_motion_checks  # noqa: E402
+from usflow.flow import flow_to_numpy  # noqa: E402
+from usflow.registration import CLASSICAL, load_registrar, read_checkpoint  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL_FRAMES = ROOT.parent / "shared" / "data" / "real_frames.npz"
@@ -47,6 +54,25 @@ def registrar_name(spec: str) -> str:
     return read_checkpoint(spec).get("hyper_parameters", {}).get("name", Path(spec).stem)
 
 
+@torch.no_grad()
+def identical_frame_figure(nets: dict[str, torch.nn.Module], image: np.ndarray, path: Path) -> None:
+    """The frame, then each registrar's |u| (px) between two identical copies of it, one colour scale."""
+    frame = torch.from_numpy(image.astype(np.float32) / 255.0)[None, None]
+    magnitudes = {name: np.linalg.norm(flow_to_numpy(net(frame, frame)[0]), axis=-1) for name, net in nets.items()}
+    top = max(0.5, max(float(m.max()) for m in magnitudes.values()))
+    fig, axes = plt.subplots(1, len(nets) + 1, figsize=(3.2 * (len(nets) + 1), 3.4))
+    axes[0].imshow(image, cmap="gray")
+    axes[0].set_title("frame (both images)")
+    for ax, (name, magnitude) in zip(axes[1:], magnitudes.items()):
+        shown = ax.imshow(magnitude, cmap="magma", vmin=0, vmax=top)
+        ax.set_title(f"{name}\nmean |u| {magnitude.mean():.2f} px", fontsize=8)
+    for ax in axes:
+        ax.axis("off")
+    fig.colorbar(shown, ax=axes, fraction=0.02, label="|u| px (truth: 0)")
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("checkpoints", nargs="*", help="usflow checkpoints or weights files")
@@ -54,16 +80,19 @@ def main() -> None:
     parser.add_argument("--frames", choices=("real", "validation"), default="real")
     parser.add_argument("--out", default=None, help="also write the table here (must not exist)")
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--figure", default=None, help="also draw the identical-frame motion of each registrar here")
     args = parser.parse_args()
-    if args.out and Path(args.out).exists():
-        parser.error(f"--out {args.out}: exists; name a new file")
+    for given in (args.out, args.figure):
+        if given and Path(given).exists():
+            parser.error(f"--out, --figure {given}: exists; name a new file")
     torch.set_num_threads(args.threads)
     images = frames(args.frames)
     header = ["registrar", *[f"{c} (mean)" for c in CHECKS], *[f"{c} (worst)" for c in CHECKS]]
     lines = [f"Known-answer checks on {len(images)} {args.frames} frames (px).", "",
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    nets = {}
     for spec in [*args.classical, *args.checkpoints]:
-        net = CLASSICAL[spec]() if spec in CLASSICAL else load_registrar(spec)
+        net = nets[registrar_name(spec)] = CLASSICAL[spec]() if spec in CLASSICAL else load_registrar(spec)
         results = [known_motion_checks(net, image) for image in images.values()]
         means = [np.mean([r[c] for r in results]) for c in CHECKS]
         worst = [np.max([r[c] for r in results]) for c in CHECKS]
@@ -73,6 +102,8 @@ def main() -> None:
     print(table)
     if args.out:
         Path(args.out).write_text(table)
+    if args.figure:
+        identical_frame_figure(nets, next(iter(images.values())), Path(args.figure))
 
 
 if __name__ == "__main__":
