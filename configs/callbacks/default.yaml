@@ -21,3 +21,6 @@ lr_monitor:
 registration_figures:
   _target_: usflow.tasks.callbacks.RegistrationFigures
   n_pairs: 2
+time_estimate:   # logs, after a few steps, how long the run will take on this machine
+  _target_: usflow.tasks.callbacks.TrainingTimeEstimate
+  after_steps: 5

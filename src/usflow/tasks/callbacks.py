@@ -1,7 +1,10 @@
-"""Lightning callbacks: registration figures to TensorBoard (validation) and PNG files (test)."""
+"""Lightning callbacks: registration figures to TensorBoard (validation) and PNG files (test); an early
+estimate of the run's length."""
 
 from __future__ import annotations
 
+import logging
+import time
 from pathlib import Path
 
 import lightning as L
@@ -9,6 +12,8 @@ from lightning.pytorch.loggers import TensorBoardLogger
 
 from usflow.eval.figures import registration_panel, save_figure
 from usflow.flow import flow_to_numpy
+
+log = logging.getLogger(__name__)
 
 
 class RegistrationFigures(L.Callback):
@@ -53,3 +58,32 @@ class RegistrationFigures(L.Callback):
                 gt_flow=gt,
                 title=label,
             )
+
+
+class TrainingTimeEstimate(L.Callback):
+    """Says early how long the run will take here: after ``after_steps`` timed training steps (the first
+    ``skip`` steps, warm-up, are not timed), logs the mean time per step and the run's estimated length
+    (``trainer.max_steps`` steps, validation not counted) in minutes."""
+
+    def __init__(self, *, after_steps: int = 5, skip: int = 2):
+        if after_steps < 1 or skip < 0:
+            raise ValueError(f"after_steps, skip: expected >= 1 and >= 0, got {after_steps}, {skip}")
+        self.after_steps, self.skip = after_steps, skip
+        self._times: list[float] = []
+        self._start: float | None = None
+        self.estimate_min: float | None = None
+
+    def on_train_batch_start(self, trainer, pl_module, batch, batch_idx):
+        self._start = time.perf_counter()
+
+    def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx):
+        if self._start is None or self.estimate_min is not None:
+            return
+        self._times.append(time.perf_counter() - self._start)
+        timed = self._times[self.skip:]
+        if len(timed) < self.after_steps or trainer.max_steps is None or trainer.max_steps < 0:
+            return
+        per_step = sum(timed) / len(timed)
+        self.estimate_min = per_step * trainer.max_steps / 60.0
+        log.info("training %s: %.2f s per step here, about %.0f min for %d steps (validation not counted)",
+                 pl_module.name, per_step, self.estimate_min, trainer.max_steps)
