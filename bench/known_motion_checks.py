@@ -3,8 +3,8 @@
     .venv/bin/python bench/known_motion_checks.py CHECKPOINT ... [--classical farneback dis] [--out FILE.md]
         [--frames real|validation] [--threads 1] [--figure FILE.png]
 
-For each registrar (a usflow checkpoint or weights file: a network or a pipeline; or a classical method by
-name) and each frame, :func:`usflow.eval.known_motion.known_motion_checks`: mean |u| between two identical
+For each registrar (a usflow checkpoint or weights file: a network or a pipeline, ``FILE@K`` for stage ``K``
+of a pipeline alone; or a classical method by name) and each frame, :func:`usflow.eval.known_motion.known_motion_checks`: mean |u| between two identical
 copies and between two copies with independent noise (σ = 2 grey levels), and the mean error on a known
 (+2, −1) px shift and on a smooth warp of up to 4 px. ``--frames real``: the clinical crops of
 ``shared/data/real_frames.npz`` (reported only, never used to choose anything); ``validation``: the 2 N frame
@@ -51,7 +51,18 @@ def frames(kind: str) -> dict[str, np.ndarray]:
 def registrar_name(spec: str) -> str:
     if spec in CLASSICAL:
         return spec
-    return read_checkpoint(spec).get("hyper_parameters", {}).get("name", Path(spec).stem)
+    path, _, stage = spec.partition("@")
+    name = read_checkpoint(path).get("hyper_parameters", {}).get("name", Path(path).stem)
+    return f"{name}, stage {stage} alone" if stage else name
+
+
+def build(spec: str) -> torch.nn.Module:
+    """A classical method by name, a registrar from its file, or stage ``K`` of a pipeline file (``FILE@K``)."""
+    if spec in CLASSICAL:
+        return CLASSICAL[spec]()
+    path, _, stage = spec.partition("@")
+    net = load_registrar(path)
+    return net.stages[int(stage)] if stage else net
 
 
 @torch.no_grad()
@@ -92,7 +103,7 @@ def main() -> None:
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     nets = {}
     for spec in [*args.classical, *args.checkpoints]:
-        net = nets[registrar_name(spec)] = CLASSICAL[spec]() if spec in CLASSICAL else load_registrar(spec)
+        net = nets[registrar_name(spec)] = build(spec)
         results = [known_motion_checks(net, image) for image in images.values()]
         means = [np.mean([r[c] for r in results]) for c in CHECKS]
         worst = [np.max([r[c] for r in results]) for c in CHECKS]

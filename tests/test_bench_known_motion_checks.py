@@ -7,7 +7,9 @@ from pathlib import Path
 import pytest
 import torch
 
+from usflow.baselines import DISRegistrar
 from usflow.models.raft import RAFTRegistrar
+from usflow.pipeline import Pipeline
 
 from .conftest import save_registrar
 
@@ -31,10 +33,11 @@ def test_table_of_classical_and_trained_registrars(checks, tmp_path):
     torch.manual_seed(0)
     net = save_registrar(RAFTRegistrar(num_iters=1), tmp_path / "net.pt")
     out = tmp_path / "checks.md"
-    checks(net, "--classical", "identity", "--out", str(out), "--figure", str(tmp_path / "identical.png"))
+    chain = save_registrar(Pipeline(stages=[RAFTRegistrar(num_iters=1), DISRegistrar()]), tmp_path / "chain.pt")
+    checks(net, f"{chain}@0", "--classical", "identity", "--out", str(out), "--figure", str(tmp_path / "identical.png"))
     rows = {line.split("|")[1].strip(): [float(c) for c in line.split("|")[2:-1]]
             for line in out.read_text().splitlines() if line.startswith("| ") and "registrar" not in line}
-    assert set(rows) == {"identity", "net"}
+    assert set(rows) == {"identity", "net", "chain, stage 0 alone"}
     assert rows["identity"][:2] == [0.0, 0.0] and rows["identity"][2] > 2.0  # no motion found: the shift's whole size
     assert "3 real frames" in out.read_text() and (tmp_path / "identical.png").stat().st_size > 1000
     with pytest.raises(SystemExit):
