@@ -1,7 +1,11 @@
-"""Shared fixtures: a tiny dataset in the usflow format with exact ground truth (no simulator needed), and
-registrars written as weights files."""
+"""Shared fixtures: a tiny dataset in the usflow format with exact ground truth (no simulator needed),
+registrars written as weights files, and the bench/ scripts run in-process."""
 
 from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,6 +16,7 @@ from usflow.data.format import DatasetInfo, write_dataset_info, write_sequence
 from usflow.flow import warp
 from usflow.registration import registrar_record
 
+BENCH = Path(__file__).resolve().parents[1] / "bench"
 TINY_SIZE = 64
 TINY_FORCES = [2.0, 4.0, 6.0, 8.0, 10.0, 12.0]
 
@@ -57,3 +62,18 @@ def write_tiny_dataset(root, *, n_sequences: int = 4, size: int = TINY_SIZE, see
 @pytest.fixture
 def tiny_dataset(tmp_path):
     return write_tiny_dataset(tmp_path / "tiny")
+
+
+def bench_script(name: str, monkeypatch):
+    """``bench/<name>.py`` loaded as a module, and ``run(*argv)`` calling its ``main()`` with that command line."""
+    spec = importlib.util.spec_from_file_location(name, BENCH / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, name, module)  # as importlib's recipe: dataclasses look it up
+    spec.loader.exec_module(module)
+
+    def run(*argv):
+        monkeypatch.setattr(sys, "argv", [f"{name}.py", *argv])
+        module.main()
+
+    run.module = module
+    return run

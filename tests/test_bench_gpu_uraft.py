@@ -1,28 +1,15 @@
 """bench/gpu_uraft.py's CPU smoke run: the whole schedule (two seeds), resumed, then the table."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
 
+from .conftest import bench_script
 from .test_entry_points import TINY_PAIRS
 
-SCRIPT = Path(__file__).resolve().parents[1] / "bench" / "gpu_uraft.py"
 
 
 @pytest.fixture
 def schedule(monkeypatch):
-    spec = importlib.util.spec_from_file_location("gpu_uraft", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-
-    def run(*argv):
-        monkeypatch.setattr(sys, "argv", ["gpu_uraft.py", *argv])
-        module.main()
-
-    run.module = module
-    return run
+    return bench_script("gpu_uraft", monkeypatch)
 
 
 def test_smoke_schedule_trains_each_seed_and_writes_one_table(schedule, tiny_dataset, tmp_path):

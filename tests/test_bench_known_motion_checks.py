@@ -1,9 +1,5 @@
 """bench/known_motion_checks.py: the known-answer table of registrars on the clinical crops."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
 import torch
 
@@ -11,22 +7,13 @@ from usflow.baselines import DISRegistrar
 from usflow.models.raft import RAFTRegistrar
 from usflow.pipeline import Pipeline
 
-from .conftest import save_registrar
+from .conftest import bench_script, save_registrar
 
-SCRIPT = Path(__file__).resolve().parents[1] / "bench" / "known_motion_checks.py"
 
 
 @pytest.fixture
 def checks(monkeypatch):
-    spec = importlib.util.spec_from_file_location("known_motion_checks", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-
-    def run(*argv):
-        monkeypatch.setattr(sys, "argv", ["known_motion_checks.py", *argv])
-        module.main()
-
-    return run
+    return bench_script("known_motion_checks", monkeypatch)
 
 
 def test_table_of_classical_and_trained_registrars(checks, tmp_path):

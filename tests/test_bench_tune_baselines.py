@@ -1,34 +1,21 @@
 """bench/tune_baselines.py on the tiny dataset with a two-setting grid per family."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
 import torch
 import yaml
 from hydra.utils import instantiate
 
-from .conftest import save_registrar
+from .conftest import bench_script, save_registrar
 from .test_entry_points import TINY_PAIRS
 
-SCRIPT = Path(__file__).resolve().parents[1] / "bench" / "tune_baselines.py"
 FAMILIES = ("dis", "farneback", "classical_chain")
 
 
 @pytest.fixture
 def tune(monkeypatch):
-    spec = importlib.util.spec_from_file_location("tune_baselines", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, "tune_baselines", module)  # as importlib's recipe: dataclasses look it up
-    spec.loader.exec_module(module)
-    monkeypatch.setattr(module, "GRIDS", {"dis": {"finest_scale": [0, 3]}, "farneback": {"winsize": [5, 21]},
-                                          "classical_chain": {"refinement_alpha": [1.0, 80.0]}})
-
-    def run(*argv):
-        monkeypatch.setattr(sys, "argv", ["tune_baselines.py", *argv])
-        module.main()
-
+    run = bench_script("tune_baselines", monkeypatch)
+    monkeypatch.setattr(run.module, "GRIDS", {"dis": {"finest_scale": [0, 3]}, "farneback": {"winsize": [5, 21]},
+                                              "classical_chain": {"refinement_alpha": [1.0, 80.0]}})
     return run
 
 
