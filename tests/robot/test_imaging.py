@@ -4,7 +4,6 @@ from scipy.spatial.transform import Rotation
 
 from usflow.robot.contact import ContactModel
 from usflow.robot.frames import probe_orientation, transform
-from usflow.eval.metrics import zncc
 from usflow.robot.imaging import CouplingModel, ScanImager
 
 from .conftest import cylinder, exact_trajectory, flat
