@@ -33,9 +33,6 @@ import os
 import time
 from pathlib import Path
 
-from hydra import compose, initialize_config_dir
-from hydra.core.hydra_config import HydraConfig
-from omegaconf import open_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 os.environ.setdefault("USFLOW_ROOT", str(ROOT))
@@ -43,23 +40,15 @@ DEFAULT_METHODS = ("identity", "mean_field", "farneback_by_epe", "dis_by_epe", "
                    "classical_chain_by_epe", "classical_chain_by_criterion")
 
 
-def compose_config(name: str, overrides: list[str], out_dir: Path):
-    """The Hydra config ``configs/<name>.yaml`` with ``overrides``, writing to ``out_dir`` (as the entry point
-    would, without changing the working directory)."""
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
-        cfg = compose(name, overrides=overrides, return_hydra_config=True)
-    HydraConfig().set_config(cfg)
-    with open_dict(cfg):
-        cfg.paths.output_dir = str(out_dir)
-        del cfg.hydra
-    return cfg
+def trainer_overrides(args) -> list[str]:
+    """The trainer of every run and of the table: the CPU, or the GPU at ``--precision``."""
+    return ["trainer=cpu"] if args.cpu else ["trainer=gpu", f"trainer.precision={args.precision}"]
 
 
 def train_overrides(args, loss: str, seed: int, run_dir: Path) -> list[str]:
     """train.py's overrides for one run of the schedule (resumed from ``last.ckpt`` when there is one)."""
-    trainer = ["trainer=cpu"] if args.cpu else ["trainer=gpu", f"trainer.precision={args.precision}"]
     overrides = [
-        "experiment=uraft_phantom", f"loss={loss}", f"seed={seed}", *trainer, f"trainer.max_steps={args.steps}",
+        "experiment=uraft_phantom", f"loss={loss}", f"seed={seed}", *trainer_overrides(args), f"trainer.max_steps={args.steps}",
         f"trainer.val_check_interval={max(1, args.steps // 4)}", f"data.batch_size={args.batch}",
         f"data.train_crop={args.crop}", f"model.name=uraft_{loss}_seed{seed}", "test=false", "logger=csv", *args.train,
     ]
@@ -84,8 +73,11 @@ def main() -> None:
     if args.steps < 1 or args.batch < 1:
         parser.error(f"--steps, --batch: expected >= 1, got {args.steps} and {args.batch}")
 
+    from usflow.cli.common import compose_config
     from usflow.cli.evaluate import evaluate
     from usflow.cli.train import train
+
+    configs = ROOT / "configs"
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -95,16 +87,16 @@ def main() -> None:
         for seed in args.seeds:
             run_dir = out / f"{loss}_seed{seed}"
             start = time.perf_counter()
-            train(compose_config("train", train_overrides(args, loss, seed, run_dir), run_dir))
+            train(compose_config(configs, "train", train_overrides(args, loss, seed, run_dir), run_dir))
             checkpoints.append(run_dir / "checkpoints" / "best.ckpt")
             log.append(f"| {run_dir.name} | {args.steps} | {(time.perf_counter() - start) / 60:.1f} |")
             (out / "schedule.md").write_text("\n".join(log) + "\n")
-    eval_cfg = compose_config("eval", [], out / "eval")
+    eval_cfg = compose_config(configs, "eval", [], out / "eval")
     dropped = [f"~methods.{m}" for m in eval_cfg.methods if m not in args.methods]
-    trainer = ["trainer=cpu"] if args.cpu else ["trainer=gpu", f"trainer.precision={args.precision}"]
     ckpts = "[" + ",".join(str(c) for c in checkpoints) + "]"
     start = time.perf_counter()
-    evaluate(compose_config("eval", [*dropped, *trainer, f"ckpt_path={ckpts}", "callbacks=none", *args.eval], out / "eval"))
+    overrides = [*dropped, *trainer_overrides(args), f"ckpt_path={ckpts}", "callbacks=none", *args.eval]
+    evaluate(compose_config(configs, "eval", overrides, out / "eval"))
     log.append(f"| eval | | {(time.perf_counter() - start) / 60:.1f} |")
     (out / "schedule.md").write_text("\n".join(log) + "\n")
     print((out / "schedule.md").read_text())

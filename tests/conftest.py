@@ -13,6 +13,7 @@ import torch
 from scipy.ndimage import gaussian_filter
 
 from usflow.data.format import DatasetInfo, write_dataset_info, write_sequence
+from usflow.eval.known_motion import smooth_warp
 from usflow.flow import warp
 from usflow.registration import registrar_record
 
@@ -29,9 +30,8 @@ def save_registrar(net: torch.nn.Module, path) -> str:
 
 
 def smooth_field(size: int, rng: np.random.Generator, amplitude: float) -> np.ndarray:
-    """A smooth random displacement field ``(H, W, 2)`` with max |u| ≈ ``amplitude`` px."""
-    field = gaussian_filter(rng.standard_normal((size, size, 2)), sigma=(size / 6, size / 6, 0))
-    return (field / np.abs(field).max() * amplitude).astype(np.float32)
+    """A smooth random displacement field ``(size, size, 2)`` with max |component| ``amplitude`` px."""
+    return smooth_warp((size, size), rng, amplitude)
 
 
 def write_tiny_dataset(root, *, n_sequences: int = 4, size: int = TINY_SIZE, seed: int = 0):

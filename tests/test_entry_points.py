@@ -4,10 +4,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
-from hydra.core.hydra_config import HydraConfig
-from omegaconf import open_dict
-
+from usflow.cli.common import compose_config
 from usflow.cli.evaluate import evaluate
 from usflow.cli.train import train
 
@@ -18,13 +15,7 @@ TINY_PAIRS = "data.test_pair_sets.pairs_2N_22N.deformed_force_n=12.0"  # the tin
 
 
 def _compose(name: str, overrides: list[str], out_dir: Path):
-    with initialize_config_dir(config_dir=CONFIGS, version_base="1.3"):
-        cfg = compose(config_name=name, overrides=overrides, return_hydra_config=True)
-    HydraConfig().set_config(cfg)
-    with open_dict(cfg):
-        cfg.paths.output_dir = str(out_dir)
-        del cfg.hydra
-    return cfg
+    return compose_config(CONFIGS, name, overrides, out_dir)
 
 
 @pytest.mark.parametrize("name", ["train", "eval", "generate"])

@@ -26,7 +26,6 @@ class DemonsRegistrar(PairwiseRegistrar):
             raise ValueError(f"variant: expected one of {', '.join(_FILTERS)}, got {variant!r}")
         if iterations < 1 or levels < 1:
             raise ValueError(f"iterations and levels: expected >= 1, got {iterations} and {levels}")
-        self.variant, self.iterations, self.smoothing_sigma, self.levels = variant, iterations, smoothing_sigma, levels
         self.config = dict(variant=variant, iterations=iterations, smoothing_sigma=smoothing_sigma, levels=levels)
 
     def register_pair(self, deformed: np.ndarray, reference: np.ndarray, flow_init: np.ndarray | None = None) -> np.ndarray:
@@ -34,12 +33,13 @@ class DemonsRegistrar(PairwiseRegistrar):
         fixed = sitk.GetImageFromArray(deformed.astype(np.float32) / 255.0)
         moving = sitk.GetImageFromArray(reference.astype(np.float32) / 255.0)
         field = None if flow_init is None else sitk.GetImageFromArray(flow_init.astype(np.float64), isVector=True)
-        for level in reversed(range(self.levels)):
+        cfg = self.config
+        for level in reversed(range(cfg["levels"])):
             factor = 2**level
             f, m = (sitk.Shrink(img, [factor, factor]) if factor > 1 else img for img in (fixed, moving))
-            demons = getattr(sitk, _FILTERS[self.variant])()
-            demons.SetNumberOfIterations(self.iterations)
-            demons.SetStandardDeviations(self.smoothing_sigma)
+            demons = getattr(sitk, _FILTERS[cfg["variant"]])()
+            demons.SetNumberOfIterations(cfg["iterations"])
+            demons.SetStandardDeviations(cfg["smoothing_sigma"])
             init = _resample_field(field, f) if field is not None else None
             field = demons.Execute(f, m, init) if init is not None else demons.Execute(f, m)
         return sitk.GetArrayFromImage(field).astype(np.float32)

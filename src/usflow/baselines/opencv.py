@@ -38,10 +38,7 @@ class FarnebackRegistrar(PairwiseRegistrar):
             raise ValueError(f"poly_n: OpenCV supports 5 or 7, got {poly_n}")
         self.config = dict(pyr_scale=pyr_scale, levels=levels, winsize=winsize, iterations=iterations, poly_n=poly_n,
                            poly_sigma=poly_sigma)
-        self.params = dict(
-            pyr_scale=pyr_scale, levels=levels, winsize=winsize, iterations=iterations, poly_n=poly_n,
-            poly_sigma=poly_sigma, flags=0,
-        )
+        self.params = {**self.config, "flags": 0}  # OpenCV's arguments
 
     def register_pair(self, deformed: np.ndarray, reference: np.ndarray, flow_init: np.ndarray | None = None) -> np.ndarray:
         if flow_init is None:

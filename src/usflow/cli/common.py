@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import logging
+from pathlib import Path
 
 import lightning as L
+from hydra import compose, initialize_config_dir
+from hydra.core.hydra_config import HydraConfig
 from hydra.utils import instantiate
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 log = logging.getLogger("usflow")
 
@@ -17,6 +20,18 @@ def _required(setting: str):
 
 
 OmegaConf.register_new_resolver("usflow.required", _required, replace=True)
+
+
+def compose_config(config_dir: str | Path, name: str, overrides: list[str], output_dir: str | Path) -> DictConfig:
+    """``<config_dir>/<name>.yaml`` with ``overrides``, as its entry point would see it, writing to
+    ``output_dir`` without changing the working directory (Hydra's runtime config set; for scripts and tests)."""
+    with initialize_config_dir(config_dir=str(config_dir), version_base="1.3"):
+        cfg = compose(config_name=name, overrides=overrides, return_hydra_config=True)
+    HydraConfig().set_config(cfg)
+    with open_dict(cfg):
+        cfg.paths.output_dir = str(output_dir)
+        del cfg.hydra
+    return cfg
 
 
 def instantiate_group(cfg: DictConfig | None) -> list:

@@ -20,6 +20,7 @@ import torch
 from torch import nn
 
 from usflow.baselines.base import Registrar
+from usflow.data.generate import recorded_simulator_version
 from usflow.eval.metrics import registration_metrics
 from usflow.registration import registrar_record
 
@@ -62,9 +63,9 @@ class RegistrationTask(L.LightningModule):
         simulator version of the phantom data it was trained on (none for real data)."""
         checkpoint["registrar"] = registrar_record(self.net)
         dataset = getattr(self._trainer and self.trainer.datamodule, "dataset", None)
-        generator = dataset.info.generator if dataset is not None else None
-        if isinstance(generator, dict) and "simulator_version" in generator:
-            checkpoint["simulator_version"] = generator["simulator_version"]
+        version = recorded_simulator_version(dataset.info) if dataset is not None else None
+        if version is not None:
+            checkpoint["simulator_version"] = version
 
     # ---------------------------------------------------------------------------------- training
 
