@@ -53,12 +53,29 @@ class BModeImager:
     def beamform(self, x_mm: np.ndarray, y_mm: np.ndarray, amplitude: np.ndarray) -> np.ndarray:
         """IQ image ``(H, W)`` complex64 of scatterers at probe-frame ``(x_mm, y_mm)`` (1-D, mm), before
         attenuation; points whose PSF misses the image are ignored. Mean intensity of muscle speckle is 1."""
-        n, pad = self.config.image_size, self.psf.pad
-        grid = np.zeros((n + 2 * pad, n + 2 * pad), dtype=np.complex64)
-        _splat_echoes(x_mm, y_mm, amplitude, self._x_origin, self._y_origin, 1.0 / self.config.pixel_spacing_mm,
-                      self._turns_per_mm, _PHASOR, grid)
+        grid = self.empty_grid()
+        _splat_echoes(np.ascontiguousarray(x_mm, dtype=np.float64), np.ascontiguousarray(y_mm, dtype=np.float64),
+                      np.ascontiguousarray(amplitude, dtype=np.float32), *self.splat_geometry, PHASOR, grid)
+        return self.convolve(grid)
+
+    def empty_grid(self) -> np.ndarray:
+        """Zeroed splat grid ``(H + 2·pad, 2·(W + 2·pad))`` float32: the padded complex64 echo image, real and
+        imaginary parts interleaved (``grid.view(np.complex64)``)."""
+        size = self.config.image_size + 2 * self.psf.pad
+        return np.zeros((size, 2 * size), dtype=np.float32)
+
+    @property
+    def splat_geometry(self) -> tuple[float, float, float, float]:
+        """``(x_origin_mm, y_origin_mm, 1/pixel_mm, turns_per_mm)``: the splat grid's padded pixel (0, 0) and the
+        echo phase ``2k0·y`` in turns per mm, as :func:`splat_point` takes them."""
+        return self._x_origin, self._y_origin, 1.0 / self.config.pixel_spacing_mm, self._turns_per_mm
+
+    def convolve(self, grid: np.ndarray) -> np.ndarray:
+        """IQ image ``(H, W)`` complex64 of a splat grid (:meth:`empty_grid`): axial, then depth-dependent
+        lateral PSF."""
+        n = self.config.image_size
         iq = np.empty((n, n), dtype=np.complex64)
-        _convolve_psf(grid, self._axial, self._lateral, self.psf.lateral_half, pad, iq)
+        _convolve_psf(grid, self._axial, self._lateral, self.psf.lateral_half, self.psf.pad, iq.view(np.float32))
         return iq
 
     def noise(self, rng: np.random.Generator) -> np.ndarray:
@@ -79,52 +96,78 @@ class BModeImager:
 
 
 _PHASOR_STEPS = 4096  # exp(-i·phase) tabulated per 1/4096 turn, linear interpolation: error < 3e-7
-_PHASOR = np.exp(-2j * np.pi * np.arange(_PHASOR_STEPS + 1) / _PHASOR_STEPS).astype(np.complex128)
+PHASOR = np.exp(-2j * np.pi * np.arange(_PHASOR_STEPS + 1) / _PHASOR_STEPS).astype(np.complex128)
+"""The echo phase table :func:`splat_point` takes."""
+
+
+@njit(cache=True, inline="always", fastmath=True)
+def splat_point(x, y, amp, x_origin, y_origin, inv_dx, turns_per_mm, phasor, grid):
+    """Add the echo ``amp · exp(−i·2k0·y)`` of one scatterer at probe-frame ``(x, y)`` (mm) bilinearly to ``grid``
+    (:meth:`BModeImager.empty_grid`; geometry from :attr:`BModeImager.splat_geometry`, ``phasor``:
+    :data:`PHASOR`); points whose PSF misses the image are skipped."""
+    hp, wp = grid.shape[0], grid.shape[1] // 2
+    c = (x - x_origin) * inv_dx
+    r = (y - y_origin) * inv_dx
+    if not (c >= 0.0 and r >= 0.0 and c < wp - 1 and r < hp - 1):
+        return
+    j = int(c)
+    i = int(r)
+    fc = c - j
+    fr = r - i
+    steps = phasor.size - 1
+    turns = y * turns_per_mm  # echo phase 2k0·y in turns
+    p = (turns - math.floor(turns)) * steps
+    m = int(p)
+    e = amp * (phasor[m] + (phasor[m + 1] - phasor[m]) * (p - m))
+    er, ei = e.real, e.imag
+    top = grid[i, 2 * j : 2 * j + 4]  # (re, im) of columns j, j + 1
+    bottom = grid[i + 1, 2 * j : 2 * j + 4]
+    t0, t1, t2, t3 = top[0], top[1], top[2], top[3]  # all loads before the stores: no aliasing stalls
+    b0, b1, b2, b3 = bottom[0], bottom[1], bottom[2], bottom[3]
+    w00, w01, w10, w11 = (1.0 - fr) * (1.0 - fc), (1.0 - fr) * fc, fr * (1.0 - fc), fr * fc
+    top[0] = t0 + er * w00  # summed in float64, stored as float32 (a complex64 image)
+    top[1] = t1 + ei * w00
+    top[2] = t2 + er * w01
+    top[3] = t3 + ei * w01
+    bottom[0] = b0 + er * w10
+    bottom[1] = b1 + ei * w10
+    bottom[2] = b2 + er * w11
+    bottom[3] = b3 + ei * w11
 
 
 @njit(cache=True, fastmath=True)
 def _splat_echoes(x, y, amp, x_origin, y_origin, inv_dx, turns_per_mm, phasor, grid):
-    hp, wp = grid.shape
-    steps = phasor.size - 1
     for n in range(x.size):
-        c = (x[n] - x_origin) * inv_dx
-        r = (y[n] - y_origin) * inv_dx
-        if not (c >= 0.0 and r >= 0.0 and c < wp - 1 and r < hp - 1):
-            continue
-        j = int(c)
-        i = int(r)
-        fc = c - j
-        fr = r - i
-        turns = y[n] * turns_per_mm  # echo phase 2k0·y in turns
-        p = (turns - math.floor(turns)) * steps
-        m = int(p)
-        e = amp[n] * (phasor[m] + (phasor[m + 1] - phasor[m]) * (p - m))
-        grid[i, j] += e * ((1.0 - fr) * (1.0 - fc))
-        grid[i, j + 1] += e * ((1.0 - fr) * fc)
-        grid[i + 1, j] += e * (fr * (1.0 - fc))
-        grid[i + 1, j + 1] += e * (fr * fc)
+        splat_point(x[n], y[n], amp[n], x_origin, y_origin, inv_dx, turns_per_mm, phasor, grid)
 
 
 @njit(cache=True, fastmath=True)
 def _convolve_psf(grid, axial, lateral, lateral_half, pad, out):
-    h, w = out.shape
+    """``out`` (H, 2W): ``grid`` (H + 2·pad, 2(W + 2·pad)) convolved along depth with ``axial`` and along each
+    row with its own ``lateral`` kernel (complex rows, real and imaginary parts interleaved, so a lateral shift
+    of q pixels is 2q floats); the inner loops run along rows and vectorise."""
+    h, w2 = out.shape
     r_ax = axial.size // 2
     q_mid = lateral.shape[1] // 2
-    wp = grid.shape[1]
-    row = np.empty(wp, dtype=np.complex64)
+    row = np.empty(grid.shape[1], dtype=np.float32)
+    acc = np.empty(w2, dtype=np.float64)
     for r in range(h):
         row[:] = 0
         for d in range(-r_ax, r_ax + 1):
             k = axial[d + r_ax]
             src = grid[r + pad + d]
-            for c in range(wp):
+            for c in range(row.size):
                 row[c] += k * src[c]
+        acc[:] = 0
         hw = lateral_half[r]
-        for c in range(w):
-            acc = 0j
-            for q in range(-hw, hw + 1):
-                acc += lateral[r, q_mid + q] * row[c + pad + q]
-            out[r, c] = acc
+        for q in range(-hw, hw + 1):
+            k = lateral[r, q_mid + q]
+            src = row[2 * (pad + q) : 2 * (pad + q) + w2]
+            for c in range(w2):
+                acc[c] += k * src[c]
+        dst = out[r]
+        for c in range(w2):
+            dst[c] = acc[c]
 
 
 @njit(cache=True, fastmath=True)

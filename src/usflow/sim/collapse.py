@@ -54,7 +54,7 @@ _NEWTON_STEPS = 6
 
 
 @njit(cache=True)
-def _constants(params):
+def collapse_constants(params):
     """Per-vessel constants ``(cx, cy, 1/a, 1/b, tc, tau, A/(1-tau), B/(1-tau), 1/(1+A)², 1/(1+B)²)``."""
     out = np.empty((params.shape[0], 10))
     for k in range(params.shape[0]):
@@ -65,8 +65,8 @@ def _constants(params):
 
 
 @njit(cache=True, inline="always", fastmath=True)
-def _collapse_point(px, py, const):
-    """All vessel maps, in row order, at one point (mm); ``const`` from :func:`_constants`."""
+def collapse_point(px, py, const):
+    """All vessel maps, in row order, at one point (mm); ``const`` from :func:`collapse_constants`."""
     for k in range(const.shape[0]):
         dx = px - const[k, 0]
         dy = py - const[k, 1]
@@ -93,9 +93,9 @@ def _quartic(s, xi2, eta2, ca, cb, tau):
 
 @njit(cache=True, fastmath=True)
 def _forward_kernel(x, y, params):
-    const = _constants(params)
+    const = collapse_constants(params)
     for n in range(x.size):
-        x[n], y[n] = _collapse_point(x[n], y[n], const)
+        x[n], y[n] = collapse_point(x[n], y[n], const)
 
 
 @njit(cache=True, fastmath=True)
@@ -126,7 +126,7 @@ def _inverse_kernel(x, y, params):
     eta²/(1+Bw)² = 0`` for t in (1, tc); with ``s = 1/t``, ``w = (s - tau)/(1 - tau)`` is linear in s and the
     equation becomes the quartic ``P(s) = qa² qb² - s (xi² qb² + eta² qa²) = 0`` (``qa = 1 + Aw``,
     ``qb = 1 + Bw``), with P > 0 at s = tau, P < 0 at s = 1 and one root (the map is a bijection)."""
-    const = _constants(params)
+    const = collapse_constants(params)
     n = x.size
     index = np.empty(n, dtype=np.int64)
     xi2 = np.empty(n)

@@ -19,6 +19,7 @@ never folds, hence so is ``φ``; ``inverse`` is exact for ``G`` and Newton-accur
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -70,6 +71,12 @@ class Deformation:
         return collapse_inverse(xi + self.probe_x_mm - self.tilt_slope * y, y, self.collapse_params)
 
 
+@lru_cache(maxsize=256)
+def _point_influence(xi_mm: float, depth_mm: float, width_mm: float, elevation_mm: float, heel_toe: float) -> float:
+    """``σ_zz / p̄`` at one point (:func:`boussinesq_influence`): force-independent, so cached across a sequence."""
+    return float(boussinesq_influence(xi_mm, depth_mm, width_mm, elevation_mm, heel_toe))
+
+
 def build_deformation(anatomy: Anatomy, config: PhantomConfig, location: Location, force_n: float,
                       probe_x_mm: float) -> Deformation:
     """``φ`` of one pose: compression field, then each vessel's collapse factors (see module doc)."""
@@ -83,9 +90,8 @@ def build_deformation(anatomy: Anatomy, config: PhantomConfig, location: Locatio
     ratios = []
     for v in anatomy.vessels:
         mech = location.vein if v.kind == "vein" else location.artery
-        influence = boussinesq_influence(v.x_mm - probe_x_mm + slope * v.y_mm, v.y_mm, location.probe_width_mm,
-                                         config.probe_elevation_mm, location.heel_toe)
-        stress = pressure * float(influence)
+        stress = pressure * _point_influence(v.x_mm - probe_x_mm + slope * v.y_mm, v.y_mm, location.probe_width_mm,
+                                             config.probe_elevation_mm, location.heel_toe)
         ratios.append(tube_law_area(stress, mech))
         s_x, s_y = lumen_scales(ratios[-1], mech.widening)
         # lumen centre and axis end points through the earlier vessels' maps, then through G

@@ -249,16 +249,33 @@ def _cell(coord, n):
 
 
 @njit(cache=True, inline="always", fastmath=True)
-def _compress_point(xi, y, uy, ux, xi0, h):
+def _blend(table, i, j, a, b):
+    """Bilinear value of ``table`` in cell ``(i, j)`` at fractions ``(b, a)`` (rows, columns)."""
+    return (1 - a) * ((1 - b) * table[i, j] + b * table[i + 1, j]) + a * ((1 - b) * table[i, j + 1] + b * table[i + 1, j + 1])
+
+
+@njit(cache=True, inline="always", fastmath=True)
+def compress_point(xi, y, uy, ux, xi0, h):
     """``G`` at one body point ``(xi, Y)`` (mm) → ``(x, y)`` (mm); ``uy``, ``ux`` and grid as in
     :class:`CompressionField`."""
     ny, nx = uy.shape
     j, a = _cell((xi - xi0) / h, nx)
     i, b = _cell(y / h, ny)
-    yy = y + (1 - a) * ((1 - b) * uy[i, j] + b * uy[i + 1, j]) + a * ((1 - b) * uy[i, j + 1] + b * uy[i + 1, j + 1])
+    yy = y + _blend(uy, i, j, a, b)
     i, b = _cell(yy / h, ny)
-    x = xi + (1 - a) * ((1 - b) * ux[i, j] + b * ux[i + 1, j]) + a * ((1 - b) * ux[i, j + 1] + b * ux[i + 1, j + 1])
-    return x, yy
+    return xi + _blend(ux, i, j, a, b), yy
+
+
+@njit(cache=True, inline="always", fastmath=True)
+def compress_point_with_strain(xi, y, uy, ux, strain, xi0, h):
+    """:func:`compress_point` and the strain at the body point, ``(x, y, ε)``, sharing the body point's cell."""
+    ny, nx = uy.shape
+    j, a = _cell((xi - xi0) / h, nx)
+    i, b = _cell(y / h, ny)
+    yy = y + _blend(uy, i, j, a, b)
+    epsilon = _blend(strain, i, j, a, b)
+    i, b = _cell(yy / h, ny)
+    return xi + _blend(ux, i, j, a, b), yy, epsilon
 
 
 @njit(cache=True, inline="always", fastmath=True)
@@ -306,19 +323,25 @@ def _compress_inverse_point(x, y, uy, ux, xi0, h, col, row):
     return xi, yy, j, k
 
 
+@njit(cache=True, inline="always", fastmath=True)
+def bilinear_point(xi, y, table, xi0, h):
+    """``table`` (ny, nx) on the node grid, bilinear at one body point ``(xi, Y)`` (mm), clamped to the grid."""
+    ny, nx = table.shape
+    j, a = _cell((xi - xi0) / h, nx)
+    i, b = _cell(y / h, ny)
+    return _blend(table, i, j, a, b)
+
+
 @njit(cache=True, fastmath=True)
 def _bilinear_kernel(xi, y, table, xi0, h, out):
-    ny, nx = table.shape
     for n in range(xi.size):
-        j, a = _cell((xi[n] - xi0) / h, nx)
-        i, b = _cell(y[n] / h, ny)
-        out[n] = (1 - a) * ((1 - b) * table[i, j] + b * table[i + 1, j]) + a * ((1 - b) * table[i, j + 1] + b * table[i + 1, j + 1])
+        out[n] = bilinear_point(xi[n], y[n], table, xi0, h)
 
 
 @njit(cache=True, fastmath=True)
 def _forward_kernel(xi, y, uy, ux, xi0, h, out_x, out_y):
     for n in range(xi.size):
-        out_x[n], out_y[n] = _compress_point(xi[n], y[n], uy, ux, xi0, h)
+        out_x[n], out_y[n] = compress_point(xi[n], y[n], uy, ux, xi0, h)
 
 
 @njit(cache=True, fastmath=True)

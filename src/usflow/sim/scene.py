@@ -35,6 +35,7 @@ from usflow.sim.anatomy import Anatomy, generate_anatomy
 from usflow.sim.bmode import BModeImager
 from usflow.sim.config import PhantomConfig
 from usflow.sim.deformation import Deformation, build_deformation
+from usflow.sim.echoes import ElevationBeam, splat_scatterer_echoes
 from usflow.sim.location import Location, draw_location
 from usflow.sim.scatterers import ScattererField, generate_scatterers
 from usflow.sim.tissue import TissueType
@@ -152,13 +153,14 @@ class PhantomScene:
     def _echo(self, phi: Deformation, body_x: np.ndarray, elevation_mm: float, lap: "_StageClock") -> np.ndarray:
         """IQ of the scatterers that can reach the image (body x within the image's, plus the PSF's reach)."""
         margin = 2.0 * self.imager.psf.pad * self.config.pixel_spacing_mm + 0.5  # mm
-        sx, sy, sz, amp = self.scatterers.window(body_x.min() - margin, body_x.max() + margin)
-        xi, sy_collapsed = phi.probe_relative(sx, sy)
-        x, y = phi.compression.forward(xi, sy_collapsed)
-        amp = amp * self._elevation_weight(phi, xi, sy_collapsed, sz, elevation_mm)
-        lap("scatterer motion")
-        iq = self.imager.beamform(x, y, amp)
-        lap("beamforming")
+        window = self.scatterers.window(body_x.min() - margin, body_x.max() + margin)
+        location = self.location
+        beam = ElevationBeam(self.config.elevation_sigma_mm,
+                             location.elevation_drift_mm_per_n * phi.force_n + elevation_mm, 1.0 - location.lateral_bulge)
+        grid = splat_scatterer_echoes(phi, window, beam, self.imager)
+        lap("scatterer motion and splatting")
+        iq = self.imager.convolve(grid)
+        lap("PSF convolution")
         return iq
 
     def _check_elevation(self, elevation_mm) -> float:
@@ -167,18 +169,6 @@ class PhantomScene:
         if not abs(elevation_mm) <= margin:
             raise ValueError(f"elevation_mm must be within ±{margin:.2f} mm (PhantomConfig.elevation_margin_mm), got {elevation_mm}")
         return elevation_mm
-
-    def _elevation_weight(self, phi: Deformation, xi: np.ndarray, y: np.ndarray, z: np.ndarray,
-                          elevation_mm: float) -> np.ndarray:
-        """Elevational beam weight ``exp(−z'²/2σ_e²)`` (N,) float32 of scatterers at tilted-probe coordinates
-        ``(xi, y)`` and slab position ``z`` (NaN: specular, weight 1), ``z'`` their elevation after the tissue's
-        out-of-plane expansion and the probe's drift."""
-        location, config = self.location, self.config
-        strain = phi.compression.strain_at(xi, y)
-        offset = location.elevation_drift_mm_per_n * phi.force_n + elevation_mm
-        moved = z * (1.0 + (1.0 - location.lateral_bulge) * strain) - offset
-        weight = np.exp(-0.5 * (moved / config.elevation_sigma_mm) ** 2)
-        return np.where(np.isnan(z), 1.0, weight).astype(np.float32)
 
     def _check_pose(self, force_n, probe_x_mm, force_name: str, probe_name: str) -> tuple[float, float]:
         if probe_x_mm is None:
