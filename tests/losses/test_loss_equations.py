@@ -226,3 +226,21 @@ def test_losses_never_read_the_ground_truth_flow(batch, kind):
     assert no_gt.read == expected_keys
     # the equality above is not vacuous: the loss does depend on the images
     assert abs(float(other_pair["loss"]) - float(terms[0]["loss"])) > 1e-3
+
+
+def test_self_supervision_terms_never_read_the_ground_truth_flow(batch):
+    """The known-motion and teacher terms read their own pseudo-labels, never batch["flow"]."""
+    loss, net = UnsupervisedRegistrationLoss(known_motion_weight=0.3, teacher_weight=0.4), TinyRegistrar()
+    g = torch.Generator().manual_seed(2)
+    extra = {
+        "known_reference": batch["reference"], "known_deformed": batch["deformed"].flip(-1),
+        "known_flow": torch.randn(batch["flow"].shape, generator=g), "known_valid": torch.ones_like(batch["flow"][:, 0], dtype=torch.bool),
+        "teacher_flow": torch.randn(batch["flow"].shape, generator=g), "teacher_valid": torch.rand(batch["flow"][:, 0].shape, generator=g) > 0.3,
+    }
+    no_gt = RecordingDict({**{k: v for k, v in batch.items() if k != "flow"}, **extra})
+    with torch.no_grad():
+        with_gt = loss(net=net, batch={**batch, **extra, "flow": 10 * torch.randn(batch["flow"].shape, generator=g)})
+        without = loss(net=net, batch=no_gt)
+    for key in ("loss", "known_motion", "teacher"):
+        assert torch.equal(with_gt[key], without[key]), key
+    assert no_gt.read == {"deformed", "reference", *extra}

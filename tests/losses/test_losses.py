@@ -162,3 +162,30 @@ def test_known_motion_term_scores_the_network_on_the_known_pair():
         UnsupervisedRegistrationLoss(known_motion_weight=0.5)(net=Fixed(), batch={k: batch[k] for k in ("deformed", "reference")})
     with pytest.raises(ValueError, match="known_motion_weight"):
         UnsupervisedRegistrationLoss(known_motion_weight=-1.0)
+
+
+def test_teacher_term_distils_the_teachers_flow_where_it_is_valid():
+    """teacher_weight adds RAFT's sequence L1 of the pair's own flows against the teacher's, on valid pixels."""
+    from usflow.losses.registration import sequence_flow_error
+
+    class Fixed(torch.nn.Module):
+        def iterations(self, deformed, reference):
+            return [torch.zeros(deformed.shape[0], 2, *deformed.shape[-2:]), deformed.new_ones(deformed.shape[0], 2, *deformed.shape[-2:])]
+
+    torch.manual_seed(0)
+    batch = {k: torch.rand(2, 1, 64, 64) for k in ("deformed", "reference")}
+    batch["teacher_flow"] = torch.full((2, 2, 64, 64), 1.0)
+    batch["teacher_valid"] = torch.ones(2, 64, 64, dtype=torch.bool)
+    plain = UnsupervisedRegistrationLoss()(net=Fixed(), batch=batch)
+    with_term = UnsupervisedRegistrationLoss(teacher_weight=0.5)(net=Fixed(), batch=batch)
+    assert abs(float(with_term["teacher"]) - 2 * 0.8 / 1.8) < 1e-5  # as the known-motion term, on the pair itself
+    torch.testing.assert_close(with_term["loss"], plain["loss"] + 0.5 * with_term["teacher"])
+    batch["teacher_flow"][..., :32] += 7.0  # wrong labels where the teacher is masked change nothing
+    batch["teacher_valid"][..., :32] = False
+    torch.testing.assert_close(UnsupervisedRegistrationLoss(teacher_weight=0.5)(net=Fixed(), batch=batch)["teacher"], with_term["teacher"])
+    flows = Fixed().iterations(batch["deformed"], batch["reference"])
+    torch.testing.assert_close(sequence_flow_error(flows, batch["teacher_flow"], batch["teacher_valid"], 0.8), with_term["teacher"])
+    with pytest.raises(KeyError, match="data.teacher"):
+        UnsupervisedRegistrationLoss(teacher_weight=0.5)(net=Fixed(), batch={k: batch[k] for k in ("deformed", "reference")})
+    with pytest.raises(ValueError, match="teacher_weight"):
+        UnsupervisedRegistrationLoss(teacher_weight=-1.0)

@@ -10,6 +10,7 @@ import lightning as L
 from omegaconf import OmegaConf
 from torch.utils.data import DataLoader, Dataset
 
+from usflow.baselines.base import Registrar
 from usflow.data.datasets import ForcePairDataset, ForceSequenceDataset, PairSpec, SegmentationDataset
 from usflow.data.format import SequenceInfo, UltrasoundDataset, read_dataset
 from usflow.data.generate import (
@@ -22,6 +23,7 @@ from usflow.data.generate import (
 )
 from usflow.data.known_motion import KnownMotion, KnownMotionDataset
 from usflow.data.synthetic import SyntheticWarpDataset, WarpDistribution
+from usflow.data.teacher import teacher_labels
 from usflow.sim import SIMULATOR_VERSION
 
 log = logging.getLogger(__name__)
@@ -151,7 +153,9 @@ class RegistrationDataModule(UltrasoundDataModule):
     ``train_pairs`` / ``val_pairs``: :class:`PairSpec` kwargs. ``test_pair_sets``: named PairSpecs, one
     test dataloader each (e.g. ``pairs_2N_10N`` and the harder ``pairs_2N_22N``); ``test_set_names`` lists them.
     ``known_motion``: :class:`~usflow.data.known_motion.KnownMotion` kwargs (``{}``: the defaults) to add a
-    known-motion pair to every training item (self-supervision); ``None``: none.
+    known-motion pair to every training item (self-supervision); ``None``: none. ``teacher``: a
+    :class:`~usflow.baselines.base.Registrar` whose flows of the whole training pairs become their pseudo-labels
+    (``teacher_flow``, ``teacher_valid``; :mod:`usflow.data.teacher`), computed once at set-up; ``None``: none.
     """
 
     def __init__(
@@ -164,9 +168,13 @@ class RegistrationDataModule(UltrasoundDataModule):
         feature_radius: int | None = None,
         train_crop: int | None = None,
         known_motion: dict | None = None,
+        teacher: Registrar | None = None,
         **kwargs,
     ):
         super().__init__(root, **kwargs)
+        if teacher is not None and not isinstance(teacher, Registrar):
+            raise ValueError(f"teacher: expected a registrar (a config with _target_), got {type(teacher).__name__}")
+        self.teacher = teacher
         self.feature_radius = feature_radius
         self.train_crop = train_crop
         self.known_motion = None if known_motion is None else KnownMotion(**_plain(known_motion))
@@ -182,7 +190,11 @@ class RegistrationDataModule(UltrasoundDataModule):
     def build(self, split: str) -> Dataset:
         spec = {"train": self.train_spec, "val": self.val_spec}[split]
         crop = self.train_crop if split == "train" else None
-        pairs = ForcePairDataset(self.split_sequences(split), spec, feature_radius=self.feature_radius, crop_size=crop)
+        sequences = self.split_sequences(split)
+        labels = None
+        if split == "train" and self.teacher is not None:
+            labels = teacher_labels(ForcePairDataset(sequences, spec), self.teacher)
+        pairs = ForcePairDataset(sequences, spec, feature_radius=self.feature_radius, crop_size=crop, extras=labels)
         return KnownMotionDataset(pairs, self.known_motion) if split == "train" and self.known_motion else pairs
 
     def test_dataloader(self) -> list[DataLoader]:
@@ -201,6 +213,8 @@ class SyntheticWarpDataModule(RegistrationDataModule):
     """
 
     def __init__(self, root: str | None = None, *, warps: dict | None = None, train_length: int = 20000, warp_seed: int = 0, **kwargs):
+        if kwargs.get("teacher") is not None:
+            raise ValueError("teacher: synthetic warps carry their own flows; teachers label force pairs (data=palpation_pairs)")
         super().__init__(root, **kwargs)
         self.distribution = WarpDistribution(**_plain(warps or {}))
         self.train_length = train_length

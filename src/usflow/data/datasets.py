@@ -89,6 +89,8 @@ class ForcePairDataset(Dataset):
     with ``feature_radius``, SIFT maps ``features_reference`` / ``features_deformed`` ``(1, H, W)``.
     ``crop_size``: one random square window, the same for every array of an item (training speed;
     RAFT is fully convolutional, so a model trained on crops registers whole images).
+    ``extras``: one dict of whole-image tensors per pair (e.g. :func:`usflow.data.teacher.teacher_labels`), added
+    to its item before the crop.
     """
 
     def __init__(
@@ -98,6 +100,7 @@ class ForcePairDataset(Dataset):
         *,
         feature_radius: int | None = None,
         crop_size: int | None = None,
+        extras: Sequence[dict[str, torch.Tensor]] | None = None,
     ):
         self.sequences = sequences
         self.spec = spec
@@ -112,6 +115,9 @@ class ForcePairDataset(Dataset):
                 f"no pair matches reference {spec.reference_force_n} N / deformed {spec.deformed_force_n} N "
                 f"(±{spec.tolerance_n} N) in {len(sequences)} sequence(s); forces present: {forces[:12]}..."
             )
+        if extras is not None and len(extras) != len(self.pairs):
+            raise ValueError(f"extras: expected one entry per pair ({len(self.pairs)}), got {len(extras)}")
+        self.extras = extras
         self.has_masks = all(seq.has_masks for seq in sequences)
         self.has_flow = all(seq.has_flow for seq in sequences)
         self._feature_maps: dict[tuple[int, int], np.ndarray] = {}  # (sequence, row) → bool (H, W)
@@ -143,6 +149,8 @@ class ForcePairDataset(Dataset):
             item["mask_deformed"] = torch.from_numpy(seq.load_mask(d).astype(np.int64))
         if self.has_flow:
             item["flow"] = flow_to_torch(ground_truth_between(seq, r, d))
+        if self.extras is not None:
+            item.update(self.extras[index])
         return self._random_crop(item) if self.crop_size else item
 
     def _random_crop(self, item: dict) -> dict:

@@ -21,6 +21,11 @@ sequence error on the batch's known-motion pair (``known_*`` entries, :mod:`usfl
 training image and a copy moved by a flow drawn by the data pipeline, zero and pure shifts included). It is
 self-supervision — the flow is known by construction, never the simulator's ground truth — and it keeps the
 network from answering every pair with the compression's typical shape.
+
+``teacher_weight`` (usflow's addition, default 0): adds that weight times RAFT's L1 sequence error against the
+batch's teacher flows (``teacher_flow`` where ``teacher_valid``, :mod:`usflow.data.teacher`): a slower
+registrar's flows of the whole pairs, distilled into the network (SMURF-style self-supervision; pseudo-labels,
+never the ground truth).
 """
 
 from __future__ import annotations
@@ -51,11 +56,14 @@ class UnsupervisedRegistrationLoss(nn.Module):
         gamma: float = 0.8,
         blur_sigmas: tuple[float, ...] = (),
         known_motion_weight: float = 0.0,
+        teacher_weight: float = 0.0,
     ):
         super().__init__()
-        if known_motion_weight < 0:
-            raise ValueError(f"known_motion_weight: expected a weight >= 0, got {known_motion_weight}")
+        for name, weight in (("known_motion_weight", known_motion_weight), ("teacher_weight", teacher_weight)):
+            if weight < 0:
+                raise ValueError(f"{name}: expected a weight >= 0, got {weight}")
         self.known_motion_weight = float(known_motion_weight)
+        self.teacher_weight = float(teacher_weight)
         if kind not in KINDS:
             raise ValueError(f"kind: expected one of {', '.join(KINDS)}, got {kind!r}")
         if not 0.0 <= beta <= 1.0:
@@ -82,6 +90,11 @@ class UnsupervisedRegistrationLoss(nn.Module):
         if self.known_motion_weight > 0:
             out["known_motion"] = self._known_motion(net, batch)
             out["loss"] = out["loss"] + self.known_motion_weight * out["known_motion"]
+        if self.teacher_weight > 0:
+            if "teacher_flow" not in batch:
+                raise KeyError("teacher_weight > 0 needs teacher flows in the batch: set data.teacher (a registrar config)")
+            out["teacher"] = sequence_flow_error(flows_dr, batch["teacher_flow"], batch["teacher_valid"], self.gamma)
+            out["loss"] = out["loss"] + self.teacher_weight * out["teacher"]
         return out
 
     def _known_motion(self, net, batch) -> torch.Tensor:
