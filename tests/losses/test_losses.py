@@ -189,3 +189,23 @@ def test_teacher_term_distils_the_teachers_flow_where_it_is_valid():
         UnsupervisedRegistrationLoss(teacher_weight=0.5)(net=Fixed(), batch={k: batch[k] for k in ("deformed", "reference")})
     with pytest.raises(ValueError, match="teacher_weight"):
         UnsupervisedRegistrationLoss(teacher_weight=-1.0)
+
+
+def test_out_of_view_mask_ignores_pixels_whose_source_left_the_image():
+    """With mask_out_of_view, what the deformed image shows where the flow points outside the reference (tissue
+    that entered the view) does not change the similarity term; without it, it does."""
+
+    class Fixed(torch.nn.Module):
+        def iterations(self, deformed, reference):
+            flow = deformed.new_zeros(deformed.shape[0], 2, *deformed.shape[-2:])
+            flow[:, 1, 48:] = 30.0  # the bottom rows come from below the image
+            return [flow]
+
+    torch.manual_seed(0)
+    image = torch.nn.functional.avg_pool2d(torch.rand(2, 1, 68, 68), 5, stride=1)
+    batch = {"deformed": image, "reference": image}
+    changed = {**batch, "deformed": image.clone()}
+    changed["deformed"][..., 48:, :] = 1.0 - image[..., 48:, :]
+    masked, plain = UnsupervisedRegistrationLoss(mask_out_of_view=True), UnsupervisedRegistrationLoss()
+    torch.testing.assert_close(masked(net=Fixed(), batch=batch)["similarity"], masked(net=Fixed(), batch=changed)["similarity"])
+    assert abs(float(plain(net=Fixed(), batch=batch)["similarity"] - plain(net=Fixed(), batch=changed)["similarity"])) > 5e-4

@@ -22,6 +22,12 @@ training image and a copy moved by a flow drawn by the data pipeline, zero and p
 self-supervision — the flow is known by construction, never the simulator's ground truth — and it keeps the
 network from answering every pair with the compression's typical shape.
 
+``mask_out_of_view`` (usflow's addition, default off = the thesis's loss): pixels whose source ``x + u(x)`` lies
+outside the source image (tissue that entered the field of view, e.g. pushed up from below the image by the
+compression) are blanked in both images of the similarity term, as the feature maps of fa_cyclic blank
+featureless pixels: there is nothing in the source image to match them (the mask follows the flow, without
+gradient).
+
 ``teacher_weight`` (usflow's addition, default 0): adds that weight times RAFT's L1 sequence error against the
 batch's teacher flows (``teacher_flow`` where ``teacher_valid``, :mod:`usflow.data.teacher`): a slower
 registrar's flows of the whole pairs, distilled into the network (SMURF-style self-supervision; pseudo-labels,
@@ -34,7 +40,7 @@ import torch
 from torch import nn
 
 from usflow.filters import gaussian_smooth
-from usflow.flow import warp
+from usflow.flow import source_inside, warp
 from usflow.losses.similarity import ms_ssim_loss
 from usflow.losses.smoothness import second_order_smoothness
 
@@ -57,6 +63,7 @@ class UnsupervisedRegistrationLoss(nn.Module):
         blur_sigmas: tuple[float, ...] = (),
         known_motion_weight: float = 0.0,
         teacher_weight: float = 0.0,
+        mask_out_of_view: bool = False,
     ):
         super().__init__()
         for name, weight in (("known_motion_weight", known_motion_weight), ("teacher_weight", teacher_weight)):
@@ -64,6 +71,7 @@ class UnsupervisedRegistrationLoss(nn.Module):
                 raise ValueError(f"{name}: expected a weight >= 0, got {weight}")
         self.known_motion_weight = float(known_motion_weight)
         self.teacher_weight = float(teacher_weight)
+        self.mask_out_of_view = bool(mask_out_of_view)
         if kind not in KINDS:
             raise ValueError(f"kind: expected one of {', '.join(KINDS)}, got {kind!r}")
         if not 0.0 <= beta <= 1.0:
@@ -105,15 +113,20 @@ class UnsupervisedRegistrationLoss(nn.Module):
         return sequence_flow_error(flows, batch["known_flow"], batch["known_valid"], self.gamma)
 
     def _sequence(self, target, source, flows, feature_map):
-        """Weighted over iterations: (1 − MS-SSIM(target·M, warp(source, u)·M), L_smooth(u))."""
+        """Weighted over iterations: (1 − MS-SSIM(target·M, warp(source, u)·M), L_smooth(u)); M: the feature map
+        and, with ``mask_out_of_view``, the pixels whose source is in view (else all ones)."""
         weights = sequence_weights(len(flows), self.gamma)
         similarity = smoothness = 0.0
         scales = [(target, source)] + [(gaussian_smooth(target, s), gaussian_smooth(source, s)) for s in self.blur_sigmas]
         for w, flow in zip(weights, flows):
+            mask = feature_map
+            if self.mask_out_of_view:
+                in_view = source_inside(flow.detach())[:, None].to(flow.dtype)
+                mask = in_view if mask is None else mask * in_view
             for scale_target, scale_source in scales:
                 reconstructed = warp(scale_source, flow)
-                if feature_map is not None:
-                    reconstructed, scale_target = reconstructed * feature_map, scale_target * feature_map
+                if mask is not None:
+                    reconstructed, scale_target = reconstructed * mask, scale_target * mask
                 similarity = similarity + w * ms_ssim_loss(scale_target, reconstructed) / len(scales)
             smoothness = smoothness + w * second_order_smoothness(flow)
         return similarity, smoothness
