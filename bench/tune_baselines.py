@@ -3,7 +3,7 @@ error (ground truth) and by the unsupervised selection criterion (usflow.eval.cr
 allows); each family's setting chosen by either is then measured on the test pair sets beside its default.
 
     .venv/bin/python bench/tune_baselines.py [--methods [dis farneback demons classical_chain]]
-        [--checkpoint A.ckpt ...] [--out DIR]
+        [--checkpoint A.ckpt ...] [--out DIR] [--validation-only]
         [hydra overrides of eval.py's config, e.g. data.root=DIR]
 
 Families: Farneback, DIS, Demons and ``classical_chain`` (a Pipeline: DIS → DIS at full resolution →
@@ -283,6 +283,7 @@ def main() -> None:
     parser.add_argument("--grid", nargs="*", default=[], metavar="FAMILY.ARG=V1,V2",
                         help="replace one argument's values in a family's grid, e.g. demons.iterations=200,500")
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--validation-only", action="store_true", help="stop after the validation outputs (no test sets)")
     parser.add_argument("overrides", nargs="*", help="hydra overrides of eval.py's config (data.root=DIR, ...)")
     args = parser.parse_args()
     out = Path(args.out)
@@ -308,16 +309,11 @@ def main() -> None:
         cfg = compose("eval", overrides=args.overrides)
     data = instantiate(cfg.data)
     data.setup()
-    val_split, test_split = data.split_sequences("val"), data.split_sequences("test")
+    val_split = data.split_sequences("val")
     val = [
         pair_batch(ForcePairDataset(val_split, PairSpec(2.0, f, 1.0), feature_radius=FEATURE_RADIUS), f"val 2 N -> {f:g} N")
         for f in args.val_forces
     ]
-    tests = {
-        name: [pair_batch(ForcePairDataset(test_split, spec, feature_radius=FEATURE_RADIUS), f"test {name}")]
-        for name, spec in data.test_specs.items()
-    }
-
     truth_ssim = float(torch.cat([registration_metrics(b, b["flow"])["ssim"] for b in val]).mean())
     chosen: dict[str, tuple[str, Registrar]] = {}  # table name → (setting, registrar) measured on the test sets
     points: dict[str, list[dict]] = {}  # figure group → mean validation scores
@@ -347,6 +343,14 @@ def main() -> None:
         (out / "chosen_settings.yaml").write_text(chosen_settings_yaml(tunings))
         criterion_figure(tunings, out / "validation_criterion.png")
     pareto_figure(points, truth_ssim, out / "validation_pareto.png")
+    if args.validation_only:
+        print(f"validation outputs written to: {out}")
+        return
+    test_split = data.split_sequences("test")
+    tests = {
+        name: [pair_batch(ForcePairDataset(test_split, spec, feature_radius=FEATURE_RADIUS), f"test {name}")]
+        for name, spec in data.test_specs.items()
+    }
     measured: dict[str, dict] = {}  # setting → per-pair test values (a setting chosen by both rules runs once)
     rows = []
     for name, (setting, net) in tqdm(chosen.items(), desc="test sets", unit="method"):
