@@ -28,6 +28,7 @@ task: registration   # which experiment's table to write
 ckpt_path: null      # trained U-RAFT checkpoint(s): a path or [a.ckpt, b.ckpt]; each adds a row per pair set
 ckpt_num_iters: null   # RAFT update iterations at test; null = as trained (more did not help on the phantom)
 seed: 12345
+rows: null   # the configured methods to run, e.g. [identity,dis_by_epe] (null: all); checkpoints are always added
 compare_to: dis_by_epe   # <task>_differences.md: each method's EPE minus this method's, over locations (null: none)
 data:
   feature_radius: 8   # SIFT maps for the F-SSIM column

@@ -133,6 +133,13 @@ def test_eval_compares_methods_in_one_table(tiny_dataset, tmp_path):
     assert (out / "registration_differences.md").is_file()
 
 
+def test_eval_runs_the_chosen_rows_only(tiny_dataset, tmp_path):
+    rows = evaluate(_compose("eval", [f"data.root={tiny_dataset}", TINY_PAIRS, "rows=[identity,dis_by_epe]"], tmp_path / "ev"))
+    assert {r["method"] for r in rows} == {"identity", "dis_by_epe", "ground truth"}
+    with pytest.raises(ValueError, match="rows: 'dis_tuned' is not a configured method"):
+        evaluate(_compose("eval", [f"data.root={tiny_dataset}", TINY_PAIRS, "rows=[dis_tuned]"], tmp_path / "bad"))
+
+
 def test_eval_rejects_unknown_task(tmp_path):
     cfg = _compose("eval", ["task=segmentation"], tmp_path)
     with pytest.raises(ValueError, match="task='segmentation': expected one of registration"):

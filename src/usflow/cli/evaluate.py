@@ -28,7 +28,7 @@ def evaluate(cfg: DictConfig) -> list[dict]:
     L.seed_everything(cfg.seed, workers=True)
     out_dir = Path(cfg.paths.output_dir)
     datamodule = instantiate(cfg.data)
-    tasks = [instantiate(method_cfg) for method_cfg in cfg.methods.values()]
+    tasks = [instantiate(cfg.methods[name]) for name in chosen_rows(cfg)]
     datamodule.setup()
     version = recorded_simulator_version(datamodule.test_dataset.info)
     tasks += [checkpoint_task(path, num_iters=cfg.get("ckpt_num_iters"), simulator_version=version)
@@ -42,6 +42,15 @@ def evaluate(cfg: DictConfig) -> list[dict]:
             raise ValueError(f"methods: two methods are named {task.name!r}; expected distinct names (seeds: <name>_seed<k>)")
         results[task.name] = task.test_results
     return write_results(results, datamodule, out_dir, task=cfg.task, compare_to=cfg.get("compare_to"))
+
+
+def chosen_rows(cfg: DictConfig) -> list[str]:
+    """The configured methods to run: ``cfg.rows`` (names in ``cfg.methods``), or all of them when it is null."""
+    rows = list(cfg.get("rows") or cfg.methods)
+    unknown = [name for name in rows if name not in cfg.methods]
+    if unknown:
+        raise ValueError(f"rows: {unknown[0]!r} is not a configured method; expected names among {', '.join(cfg.methods)}")
+    return rows
 
 
 def write_results(results: dict, datamodule, out_dir: Path, *, task: str, compare_to: str | None) -> list[dict]:
