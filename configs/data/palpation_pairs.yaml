@@ -8,6 +8,7 @@ feature_radius: null   # px; SIFT feature maps for loss=fa_cyclic (set by that l
 train_crop: null       # px; random square training crops (RAFT trains faster on crops)
 known_motion: null     # {} or KnownMotion kwargs: a known-motion pair per training item (src/usflow/data/known_motion.py)
 teacher: null          # a registrar config (_target_: ...): its flows of the whole training pairs become pseudo-labels (src/usflow/data/teacher.py)
+train_swap: 0.0        # probability that a training pair is presented reversed (decompression too; drops the GT flow from training items)
 train_pairs: {reference_force_n: 2.0, deformed_force_n: [3.0, 22.0], tolerance_n: 1.0}
 val_pairs: {reference_force_n: 2.0, deformed_force_n: 10.0, tolerance_n: 1.0}
 test_pair_sets:

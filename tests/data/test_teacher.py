@@ -64,3 +64,22 @@ def test_a_teacher_must_be_a_registrar_and_synthetic_warps_refuse_one(tiny_datas
         RegistrationDataModule(str(tiny_dataset), teacher={"preset": "medium"})
     with pytest.raises(ValueError, match="synthetic warps carry their own flows"):
         SyntheticWarpDataModule(str(tiny_dataset), teacher=_ImageAsFlow())
+
+
+def test_swapped_pairs_exchange_both_images_and_the_teachers_two_directions(tiny_dataset):
+    from usflow.data.datasets import RandomPairSwap
+
+    dm = RegistrationDataModule(str(tiny_dataset), batch_size=2, teacher=_ImageAsFlow(), train_swap=1.0)
+    dm.setup()
+    item, original = dm.train_dataloader().dataset[0], dm.train_dataloader().dataset.dataset[0]
+    assert torch.equal(item["reference"], original["deformed"]) and torch.equal(item["deformed"], original["reference"])
+    assert torch.equal(item["mask_reference"], original["mask_deformed"]) and item["force_reference"] == original["force_deformed"]
+    torch.testing.assert_close(item["teacher_flow"], 3.0 * torch.cat([item["deformed"]] * 2))  # the swapped pair's flow
+    assert torch.equal(item["teacher_valid"], original["teacher_valid_swapped"])
+    assert "flow" not in item and "flow" in original  # the ground truth belongs to one direction
+    torch.manual_seed(0)
+    half = RandomPairSwap(dm.train_dataloader().dataset.dataset, 0.5)
+    swapped = [torch.equal(half[0]["reference"], original["deformed"]) for _ in range(40)]
+    assert 5 < sum(swapped) < 35
+    with pytest.raises(ValueError, match="train_swap"):
+        RegistrationDataModule(str(tiny_dataset), train_swap=1.5)

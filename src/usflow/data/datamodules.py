@@ -11,7 +11,7 @@ from omegaconf import OmegaConf
 from torch.utils.data import DataLoader, Dataset
 
 from usflow.baselines.base import Registrar
-from usflow.data.datasets import ForcePairDataset, ForceSequenceDataset, PairSpec, SegmentationDataset
+from usflow.data.datasets import ForcePairDataset, ForceSequenceDataset, PairSpec, RandomPairSwap, SegmentationDataset
 from usflow.data.format import SequenceInfo, UltrasoundDataset, read_dataset
 from usflow.data.generate import (
     default_dataset_name,
@@ -156,6 +156,7 @@ class RegistrationDataModule(UltrasoundDataModule):
     known-motion pair to every training item (self-supervision); ``None``: none. ``teacher``: a
     :class:`~usflow.baselines.base.Registrar` whose flows of the whole training pairs become their pseudo-labels
     (``teacher_flow``, ``teacher_valid``; :mod:`usflow.data.teacher`), computed once at set-up; ``None``: none.
+    ``train_swap``: the probability that a training pair is presented reversed (:class:`RandomPairSwap`; 0: never).
     """
 
     def __init__(
@@ -169,12 +170,16 @@ class RegistrationDataModule(UltrasoundDataModule):
         train_crop: int | None = None,
         known_motion: dict | None = None,
         teacher: Registrar | None = None,
+        train_swap: float = 0.0,
         **kwargs,
     ):
         super().__init__(root, **kwargs)
         if teacher is not None and not isinstance(teacher, Registrar):
             raise ValueError(f"teacher: expected a registrar (a config with _target_), got {type(teacher).__name__}")
         self.teacher = teacher
+        if not 0.0 <= train_swap <= 1.0:
+            raise ValueError(f"train_swap: expected a probability in [0, 1], got {train_swap}")
+        self.train_swap = float(train_swap)
         self.feature_radius = feature_radius
         self.train_crop = train_crop
         self.known_motion = None if known_motion is None else KnownMotion(**_plain(known_motion))
@@ -195,6 +200,8 @@ class RegistrationDataModule(UltrasoundDataModule):
         if split == "train" and self.teacher is not None:
             labels = teacher_labels(ForcePairDataset(sequences, spec), self.teacher)
         pairs = ForcePairDataset(sequences, spec, feature_radius=self.feature_radius, crop_size=crop, extras=labels)
+        if split == "train" and self.train_swap > 0:
+            pairs = RandomPairSwap(pairs, self.train_swap)
         return KnownMotionDataset(pairs, self.known_motion) if split == "train" and self.known_motion else pairs
 
     def test_dataloader(self) -> list[DataLoader]:

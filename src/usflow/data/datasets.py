@@ -1,6 +1,7 @@
 """Torch datasets over sequences in the usflow format.
 
-* :class:`ForcePairDataset` — (reference, deformed) image pairs chosen by probe force, for registration;
+* :class:`ForcePairDataset` — (reference, deformed) image pairs chosen by probe force, for registration
+  (:class:`RandomPairSwap` presents some reversed);
 * :class:`ForceSequenceDataset` — force-ordered windows of consecutive frames, for Phy-UGen;
 * :class:`SegmentationDataset` — image / vessel-mask samples, for the U-Net.
 
@@ -158,6 +159,38 @@ class ForcePairDataset(Dataset):
         top = int(torch.randint(0, h - self.crop_size + 1, ()))
         left = int(torch.randint(0, w - self.crop_size + 1, ()))
         return crop_item(item, top, left, self.crop_size)
+
+
+class RandomPairSwap(Dataset):
+    """``dataset``'s pairs, each presented reversed with probability ``probability`` (the reference registered onto
+    the deformed image: decompression as well as compression), so that a network learns both directions.
+
+    A reversed item exchanges every ``*_reference`` / ``*_deformed`` entry and the teacher's labels of the two
+    directions (``teacher_*`` / ``teacher_*_swapped``, :func:`usflow.data.teacher.teacher_labels`). The ground-truth
+    ``flow`` belongs to one direction, so no item keeps it (the unsupervised losses never read it). Random from
+    torch's generator.
+    """
+
+    _PAIRED = (("reference", "deformed"), ("force_reference", "force_deformed"), ("mask_reference", "mask_deformed"),
+               ("features_reference", "features_deformed"), ("teacher_flow", "teacher_flow_swapped"),
+               ("teacher_valid", "teacher_valid_swapped"))
+
+    def __init__(self, dataset: Dataset, probability: float = 0.5):
+        if not 0.0 <= probability <= 1.0:
+            raise ValueError(f"probability: expected a probability in [0, 1], got {probability}")
+        self.dataset = dataset
+        self.probability = float(probability)
+
+    def __len__(self) -> int:
+        return len(self.dataset)
+
+    def __getitem__(self, index: int) -> dict:
+        item = {k: v for k, v in self.dataset[index].items() if k != "flow"}
+        if float(torch.rand(())) < self.probability:
+            for a, b in self._PAIRED:
+                if a in item and b in item:
+                    item[a], item[b] = item[b], item[a]
+        return item
 
 
 class ForceSequenceDataset(Dataset):

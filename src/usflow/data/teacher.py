@@ -42,13 +42,17 @@ def consistent_pixels(forward: torch.Tensor, backward: torch.Tensor) -> torch.Te
 @torch.no_grad()
 def teacher_labels(pairs: Dataset, teacher: Registrar, *, progress: bool = True) -> list[dict[str, torch.Tensor]]:
     """Per pair of ``pairs`` (items with ``reference``, ``deformed`` ``(1, H, W)``, whole images): ``teacher_flow``
-    ``(2, H, W)`` float32, the teacher's flow, and ``teacher_valid`` ``(H, W)`` bool (:func:`consistent_pixels`)."""
+    ``(2, H, W)`` float32, the teacher's flow, and ``teacher_valid`` ``(H, W)`` bool (:func:`consistent_pixels`);
+    ``teacher_flow_swapped`` and ``teacher_valid_swapped``, the same for the swapped pair (reference registered onto
+    deformed), which :class:`usflow.data.datasets.RandomPairSwap` uses."""
     labels = []
     teacher = teacher.eval()
     for index in tqdm(range(len(pairs)), desc=f"teacher flows ({type(teacher).__name__})", disable=not progress):
         item = pairs[index]
         reference, deformed = item["reference"][None], item["deformed"][None]
-        forward = teacher(deformed, reference)
-        valid = consistent_pixels(forward, teacher(reference, deformed))
-        labels.append({"teacher_flow": forward[0].float(), "teacher_valid": valid[0]})
+        forward, backward = teacher(deformed, reference), teacher(reference, deformed)
+        labels.append({
+            "teacher_flow": forward[0].float(), "teacher_valid": consistent_pixels(forward, backward)[0],
+            "teacher_flow_swapped": backward[0].float(), "teacher_valid_swapped": consistent_pixels(backward, forward)[0],
+        })
     return labels
