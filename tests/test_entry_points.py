@@ -176,6 +176,20 @@ def test_train_uraft_then_eval_and_register_from_its_checkpoint(tiny_dataset, tm
         export_weights(ckpt, weights)
 
 
+def test_distillation_experiment_trains_with_all_its_terms(tiny_dataset, tmp_path):
+    """experiment=uraft_distill: photometric, teacher and known-motion terms, pairs both ways, as configured."""
+    import numpy as np
+
+    overrides = [
+        "experiment=uraft_distill", f"data.root={tiny_dataset}", TINY_PAIRS, "logger=csv", "data.batch_size=2",
+        "data.train_crop=48", "data.train_swap=0.5", "model.net.num_iters=2", "trainer.max_steps=2",
+        "trainer.val_check_interval=2", "test=false", "callbacks=none", "loss.mask_out_of_view=true",
+    ]
+    metrics = train(_compose("train", overrides, tmp_path / "distill"))
+    assert all(np.isfinite(metrics[f"train/{k}"]) for k in ("loss", "similarity", "teacher", "known_motion"))
+    assert metrics["train/teacher"] > 0 and metrics["train/known_motion"] > 0
+
+
 def test_pretrain_on_synthetic_warps_then_finetune_from_its_checkpoint(tiny_dataset, tmp_path):
     """The two stages of `make uraft`: experiment=uraft_pretrain, then uraft_finetune from its checkpoint."""
     import numpy as np
