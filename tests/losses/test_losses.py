@@ -138,13 +138,16 @@ def test_supervised_loss_decreases_and_masks_invalid_pixels():
         SupervisedFlowLoss(gamma=0.0)
 
 
+class Fixed(torch.nn.Module):
+    """Two iterations: zero flow, then 1 px in both components."""
+
+    def iterations(self, deformed, reference):
+        return [torch.zeros(deformed.shape[0], 2, *deformed.shape[-2:]), deformed.new_ones(deformed.shape[0], 2, *deformed.shape[-2:])]
+
+
 def test_known_motion_term_scores_the_network_on_the_known_pair():
     """known_motion_weight adds RAFT's sequence L1 on the batch's known-motion pair (and needs one)."""
     from usflow.losses.registration import sequence_flow_error
-
-    class Fixed(torch.nn.Module):
-        def iterations(self, deformed, reference):
-            return [torch.zeros(deformed.shape[0], 2, *deformed.shape[-2:]), deformed.new_ones(deformed.shape[0], 2, *deformed.shape[-2:])]
 
     torch.manual_seed(0)
     batch = {k: torch.rand(2, 1, 64, 64) for k in ("deformed", "reference", "known_deformed", "known_reference")}
@@ -167,10 +170,6 @@ def test_known_motion_term_scores_the_network_on_the_known_pair():
 def test_teacher_term_distils_the_teachers_flow_where_it_is_valid():
     """teacher_weight adds RAFT's sequence L1 of the pair's own flows against the teacher's, on valid pixels."""
     from usflow.losses.registration import sequence_flow_error
-
-    class Fixed(torch.nn.Module):
-        def iterations(self, deformed, reference):
-            return [torch.zeros(deformed.shape[0], 2, *deformed.shape[-2:]), deformed.new_ones(deformed.shape[0], 2, *deformed.shape[-2:])]
 
     torch.manual_seed(0)
     batch = {k: torch.rand(2, 1, 64, 64) for k in ("deformed", "reference")}
@@ -195,7 +194,7 @@ def test_out_of_view_mask_ignores_pixels_whose_source_left_the_image():
     """With mask_out_of_view, what the deformed image shows where the flow points outside the reference (tissue
     that entered the view) does not change the similarity term; without it, it does."""
 
-    class Fixed(torch.nn.Module):
+    class FromBelow(torch.nn.Module):
         def iterations(self, deformed, reference):
             flow = deformed.new_zeros(deformed.shape[0], 2, *deformed.shape[-2:])
             flow[:, 1, 48:] = 30.0  # the bottom rows come from below the image
@@ -207,5 +206,5 @@ def test_out_of_view_mask_ignores_pixels_whose_source_left_the_image():
     changed = {**batch, "deformed": image.clone()}
     changed["deformed"][..., 48:, :] = 1.0 - image[..., 48:, :]
     masked, plain = UnsupervisedRegistrationLoss(mask_out_of_view=True), UnsupervisedRegistrationLoss()
-    torch.testing.assert_close(masked(net=Fixed(), batch=batch)["similarity"], masked(net=Fixed(), batch=changed)["similarity"])
-    assert abs(float(plain(net=Fixed(), batch=batch)["similarity"] - plain(net=Fixed(), batch=changed)["similarity"])) > 5e-4
+    torch.testing.assert_close(masked(net=FromBelow(), batch=batch)["similarity"], masked(net=FromBelow(), batch=changed)["similarity"])
+    assert abs(float(plain(net=FromBelow(), batch=batch)["similarity"] - plain(net=FromBelow(), batch=changed)["similarity"])) > 5e-4
