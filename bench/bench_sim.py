@@ -38,6 +38,7 @@ def run(image_size: int, n_frames: int, repeats: int, seed: int) -> float:
         stage_runs.append(timings)
     best = int(np.argmax(rates))
     print(f"image {image_size}x{image_size}, {n_frames} frames x {repeats} repeats, 1 thread")
+    print(f"  scatterers in view: {scene.scatterers_in_view(10.0)[0].size} of {scene.scatterers.x_mm.size} (10 N)")
     print(f"  frames/s: median {np.median(rates):.1f}, best {rates[best]:.1f}, worst {min(rates):.1f}")
     total = sum(stage_runs[best].values())
     print(f"  per frame in the best repeat: {1e3 * total / n_frames:.2f} ms")

@@ -30,9 +30,7 @@ def test_echo_equals_moving_weighting_and_beamforming_step_by_step():
     force, elevation = 14.0, 0.05
     echo = scene.echo(force, elevation_mm=elevation)
     phi = scene.deformation(force)
-    body_x, _ = phi.inverse(scene._pixel_x, scene._pixel_y)
-    margin = 2.0 * scene.imager.psf.pad * CONFIG.pixel_spacing_mm + 0.5
-    sx, sy, sz, amp = scene.scatterers.window(body_x.min() - margin, body_x.max() + margin)
+    sx, sy, sz, amp = scene.scatterers_in_view(force)
     xi, y = phi.probe_relative(sx, sy)
     x_image, y_image = phi.compression.forward(xi, y)
     loc = scene.location

@@ -151,9 +151,8 @@ class PhantomScene:
         return self._echo(phi, body_x, elevation_mm, _StageClock(None))
 
     def _echo(self, phi: Deformation, body_x: np.ndarray, elevation_mm: float, lap: "_StageClock") -> np.ndarray:
-        """IQ of the scatterers that can reach the image (body x within the image's, plus the PSF's reach)."""
-        margin = 2.0 * self.imager.psf.pad * self.config.pixel_spacing_mm + 0.5  # mm
-        window = self.scatterers.window(body_x.min() - margin, body_x.max() + margin)
+        """IQ of the scatterers that can reach the image (:meth:`_scatterer_window`)."""
+        window = self._scatterer_window(body_x)
         location = self.location
         beam = ElevationBeam(self.config.elevation_sigma_mm,
                              location.elevation_drift_mm_per_n * phi.force_n + elevation_mm, 1.0 - location.lateral_bulge)
@@ -162,6 +161,16 @@ class PhantomScene:
         iq = self.imager.convolve(grid)
         lap("PSF convolution")
         return iq
+
+    def scatterers_in_view(self, force_n: float, probe_x_mm: float | None = None) -> tuple[np.ndarray, ...]:
+        """``(x, y, z, amplitude)`` views of the scatterers a frame of this pose moves and splats."""
+        phi = self._deformation(*self._check_pose(force_n, probe_x_mm, "force_n", "probe_x_mm"))
+        return self._scatterer_window(phi.inverse(self._pixel_x, self._pixel_y)[0])
+
+    def _scatterer_window(self, body_x: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The scatterers whose body x lies within the pixels' body x ``(H·W,)`` mm, plus the PSF's reach."""
+        margin = 2.0 * self.imager.psf.pad * self.config.pixel_spacing_mm + 0.5  # mm
+        return self.scatterers.window(body_x.min() - margin, body_x.max() + margin)
 
     def _check_elevation(self, elevation_mm) -> float:
         elevation_mm = _as_float(elevation_mm, "elevation_mm")
