@@ -22,7 +22,7 @@ from torch.utils.data import Dataset
 from tqdm.auto import tqdm
 
 from usflow.baselines.base import Registrar
-from usflow.flow import source_inside, warp
+from usflow.flow import compose, source_inside
 
 __all__ = ["FB_RELATIVE", "FB_ABSOLUTE_PX2", "consistent_pixels", "teacher_labels"]
 
@@ -33,8 +33,9 @@ FB_ABSOLUTE_PX2 = 0.5
 def consistent_pixels(forward: torch.Tensor, backward: torch.Tensor) -> torch.Tensor:
     """``(B, H, W)`` bool: pixels where the forward flow ``(B, 2, H, W)`` and the swapped pair's flow agree (module
     docstring) and the forward source lies inside the image."""
-    back_at_source = warp(backward, forward)  # v(x + u(x))
-    mismatch = (forward + back_at_source).square().sum(dim=1)
+    round_trip = compose(backward, forward)  # u(x) + v(x + u(x))
+    back_at_source = round_trip - forward
+    mismatch = round_trip.square().sum(dim=1)
     scale = forward.square().sum(dim=1) + back_at_source.square().sum(dim=1)
     return (mismatch <= FB_RELATIVE * scale + FB_ABSOLUTE_PX2) & source_inside(forward)
 
