@@ -1,14 +1,15 @@
 # @package _global_
-# Supervised pre-training on synthetic warps of the train split's frames (images only: no ground truth
-# of the phantom is used), a stand-in for the thesis's KITTI weights; fine-tune afterwards with
-#   python train.py experiment=uraft_finetune model.net.pretrained=<this run>/checkpoints/last.ckpt   (or best.ckpt)
-# On the phantom it did not transfer within a CPU budget (docs/registration.md).
+# Supervised pre-training on known-motion pairs of generated ultrasound-like textures (data=texture_motion,
+# src/usflow/data/textures.py): no frame of any dataset and no simulator physics, the role of the thesis's
+# FlyingChairs/KITTI start. Fine-tune afterwards, e.g.
+#   python train.py experiment=uraft_distill model.net.pretrained=<this run>/checkpoints/last.ckpt
+# data=synthetic_warps instead warps the train split's own frames (it did not transfer: docs/registration.md).
 defaults:
-  - override /data: synthetic_warps
+  - override /data: texture_motion
   - override /model: uraft
   - override /loss: flow_supervised
 task_name: uraft_pretrain
-tags: [uraft, pretrain, synthetic_warps]
+tags: [uraft, pretrain, textures]
 optimized_metric: val/ssim
 model:
   name: raft_pretrained
@@ -19,7 +20,7 @@ model:
   scheduler:
     max_lr: 4.0e-4
 data:
-  batch_size: 4
+  batch_size: 6
   train_crop: 128
 trainer:
   max_steps: 3000

@@ -24,6 +24,7 @@ from usflow.data.generate import (
 from usflow.data.known_motion import KnownMotion, KnownMotionDataset
 from usflow.data.synthetic import SyntheticWarpDataset, WarpDistribution
 from usflow.data.teacher import teacher_labels
+from usflow.data.textures import TextureMotionDataset
 from usflow.sim import SIMULATOR_VERSION
 
 log = logging.getLogger(__name__)
@@ -237,6 +238,28 @@ class SyntheticWarpDataModule(RegistrationDataModule):
             distribution=self.distribution,
             seed=self.warp_seed,
         )
+
+
+class TextureMotionDataModule(RegistrationDataModule):
+    """Training on known-motion pairs of generated textures (:mod:`usflow.data.textures`: no frame of any
+    dataset is used); validation and test on the force pairs, like :class:`RegistrationDataModule`.
+
+    ``train_length``: pairs per epoch; ``texture_seed``: seeds the pairs; ``jitter``: photometric jitter.
+    """
+
+    def __init__(self, root: str | None = None, *, train_length: int = 20000, texture_seed: int = 0, jitter: float = 0.15, **kwargs):
+        for name in ("teacher", "known_motion"):
+            if kwargs.get(name) is not None:
+                raise ValueError(f"{name}: texture pairs carry their own flows; it applies to force pairs (data=palpation_pairs)")
+        super().__init__(root, **kwargs)
+        if self.train_crop is None:
+            raise ValueError("train_crop: texture pairs need a size in px (e.g. data.train_crop=128)")
+        self.train_length, self.texture_seed, self.jitter = train_length, texture_seed, jitter
+
+    def build(self, split: str) -> Dataset:
+        if split != "train":
+            return super().build(split)
+        return TextureMotionDataset(length=self.train_length, size=self.train_crop, jitter=self.jitter, seed=self.texture_seed)
 
 
 class ForceSequenceDataModule(UltrasoundDataModule):

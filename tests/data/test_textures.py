@@ -1,0 +1,58 @@
+"""Generated textures and their known-motion pairs: pre-training images that are not the phantom's."""
+
+import numpy as np
+import pytest
+
+from usflow.data.datamodules import TextureMotionDataModule
+from usflow.data.known_motion import KnownMotion
+from usflow.data.textures import TextureMotionDataset, photometric_jitter, random_ultrasound_texture
+from usflow.flow import warp
+
+
+def test_textures_are_reproducible_speckle_in_the_unit_range():
+    a, b = (random_ultrasound_texture(64, np.random.default_rng(5)) for _ in range(2))
+    other = random_ultrasound_texture(64, np.random.default_rng(6))
+    assert a.shape == (64, 64) and a.dtype == np.float32 and 0.0 <= a.min() and a.max() <= 1.0
+    assert np.array_equal(a, b) and not np.array_equal(a, other)
+    # speckle: neighbouring pixels correlate (the PSF), pixels 10 px apart barely do
+    centred = a - a.mean()
+    near = (centred[:, :-1] * centred[:, 1:]).mean() / centred.var()
+    far = (centred[:, :-10] * centred[:, 10:]).mean() / centred.var()
+    assert near > 0.3 and near > far + 0.2
+
+
+def test_too_small_textures_are_refused():
+    with pytest.raises(ValueError, match="size"):
+        random_ultrasound_texture(8, np.random.default_rng(0))
+
+
+def test_jitter_changes_exposure_within_the_unit_range_and_zero_leaves_the_image():
+    image = random_ultrasound_texture(32, np.random.default_rng(0))
+    assert photometric_jitter(image, np.random.default_rng(1), 0.0) is image
+    jittered = photometric_jitter(image, np.random.default_rng(1), 0.3)
+    assert 0.0 <= jittered.min() and jittered.max() <= 1.0 and not np.allclose(jittered, image)
+
+
+@pytest.mark.parametrize("p_zero, p_shift", [(1.0, 0.0), (0.0, 1.0), (0.0, 0.0)])
+def test_each_pair_is_made_by_its_flow(p_zero, p_shift):
+    exact = KnownMotion(p_zero=p_zero, p_shift=p_shift, noise=0.0, warps={"decorrelation": 0.0, "translation_px": 3.0})
+    data = TextureMotionDataset(length=4, size=48, margin=8, motion=exact, jitter=0.0, seed=2)
+    item = data[1]
+    reference, deformed = item["reference"][0].numpy(), item["deformed"][0].numpy()
+    flow = item["flow"].permute(1, 2, 0).numpy()
+    assert reference.shape == (48, 48) and item["valid"].shape == (48, 48)
+    if p_zero == 1.0:
+        assert not flow.any() and np.array_equal(reference, deformed)
+    inner = item["valid"].numpy().copy()
+    inner[:2], inner[-2:], inner[:, :2], inner[:, -2:] = False, False, False, False
+    np.testing.assert_allclose(warp(reference, flow)[inner], deformed[inner], atol=1e-5)
+    assert np.array_equal(data[1]["deformed"], item["deformed"])  # reproducible from (seed, index)
+
+
+def test_texture_pairs_refuse_force_pair_options():
+    with pytest.raises(ValueError, match="teacher"):
+        TextureMotionDataModule(train_crop=64, teacher=object())
+    with pytest.raises(ValueError, match="known_motion"):
+        TextureMotionDataModule(train_crop=64, known_motion={})
+    with pytest.raises(ValueError, match="train_crop"):
+        TextureMotionDataModule()
