@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import torch
 
 from usflow.data.datamodules import TextureMotionDataModule
 from usflow.data.known_motion import KnownMotion
@@ -56,3 +57,22 @@ def test_texture_pairs_refuse_force_pair_options():
         TextureMotionDataModule(train_crop=64, known_motion={})
     with pytest.raises(ValueError, match="train_crop"):
         TextureMotionDataModule()
+
+
+def test_fine_tuning_can_rehearse_texture_pairs_in_place_of_crop_pairs(tiny_dataset):
+    from usflow.data.datamodules import RegistrationDataModule
+    from usflow.data.known_motion import KEYS
+
+    dm = RegistrationDataModule(str(tiny_dataset), train_crop=32, known_motion={}, known_motion_images="textures")
+    dm.setup()
+    data = dm.train_dataloader().dataset
+    torch.manual_seed(0)
+    item = data[0]
+    assert set(KEYS) <= set(item) and item["known_reference"].shape == item["reference"].shape
+    assert not torch.equal(item["known_reference"], item["reference"])  # a texture, not the crop
+    torch.manual_seed(0)
+    assert torch.equal(data[0]["known_deformed"], item["known_deformed"])  # drawn from torch's generator
+    with pytest.raises(ValueError, match="known_motion"):
+        RegistrationDataModule(str(tiny_dataset), train_crop=32, known_motion={"p_zero": 0.5}, known_motion_images="textures")
+    with pytest.raises(ValueError, match="known_motion_images"):
+        RegistrationDataModule(str(tiny_dataset), train_crop=32, known_motion={}, known_motion_images="phantom")

@@ -24,7 +24,7 @@ from usflow.data.generate import (
 from usflow.data.known_motion import KnownMotion, KnownMotionDataset
 from usflow.data.synthetic import SyntheticWarpDataset, WarpDistribution
 from usflow.data.teacher import teacher_labels
-from usflow.data.textures import TextureMotionDataset
+from usflow.data.textures import TextureMotionDataset, WithTexturePairs
 from usflow.sim import SIMULATOR_VERSION
 
 log = logging.getLogger(__name__)
@@ -158,6 +158,9 @@ class RegistrationDataModule(UltrasoundDataModule):
     :class:`~usflow.baselines.base.Registrar` whose flows of the whole training pairs become their pseudo-labels
     (``teacher_flow``, ``teacher_valid``; :mod:`usflow.data.teacher`), computed once at set-up; ``None``: none.
     ``train_swap``: the probability that a training pair is presented reversed (:class:`RandomPairSwap`; 0: never).
+    ``known_motion_images``: ``"crops"`` (the known-motion pair is made from the item's own crop) or
+    ``"textures"`` (from a generated texture, moved as in pre-training: :class:`~usflow.data.textures.WithTexturePairs`;
+    ``known_motion`` must then be ``{}``).
     """
 
     def __init__(
@@ -172,9 +175,17 @@ class RegistrationDataModule(UltrasoundDataModule):
         known_motion: dict | None = None,
         teacher: Registrar | None = None,
         train_swap: float = 0.0,
+        known_motion_images: str = "crops",
         **kwargs,
     ):
         super().__init__(root, **kwargs)
+        if known_motion_images not in ("crops", "textures"):
+            raise ValueError(f"known_motion_images: expected 'crops' or 'textures', got {known_motion_images!r}")
+        if known_motion_images == "textures" and (known_motion is None or _plain(known_motion)):
+            raise ValueError("known_motion: texture pairs are moved as in pre-training; set data.known_motion={} with known_motion_images=textures")
+        if known_motion_images == "textures" and train_crop is None:
+            raise ValueError("train_crop: texture pairs need a size in px (e.g. data.train_crop=128)")
+        self.known_motion_images = known_motion_images
         if teacher is not None and not isinstance(teacher, Registrar):
             raise ValueError(f"teacher: expected a registrar (a config with _target_), got {type(teacher).__name__}")
         self.teacher = teacher
@@ -203,7 +214,11 @@ class RegistrationDataModule(UltrasoundDataModule):
         pairs = ForcePairDataset(sequences, spec, feature_radius=self.feature_radius, crop_size=crop, extras=labels)
         if split == "train" and self.train_swap > 0:
             pairs = RandomPairSwap(pairs, self.train_swap)
-        return KnownMotionDataset(pairs, self.known_motion) if split == "train" and self.known_motion else pairs
+        if split != "train" or self.known_motion is None:
+            return pairs
+        if self.known_motion_images == "textures":
+            return WithTexturePairs(pairs, TextureMotionDataset(length=2**31 - 1, size=self.train_crop))
+        return KnownMotionDataset(pairs, self.known_motion)
 
     def test_dataloader(self) -> list[DataLoader]:
         test = self.split_sequences("test")

@@ -139,3 +139,23 @@ class TextureMotionDataset(Dataset):
             "flow": flow_to_torch(flow),
             "valid": torch.from_numpy(source_inside(flow)),
         }
+
+
+class WithTexturePairs(Dataset):
+    """``dataset``'s items, each with a known-motion pair of a generated texture under the known-motion keys
+    (:data:`usflow.data.known_motion.KEYS`) in place of one made from the item's own crop: the pre-training
+    task rehearsed while fine-tuning on one kind of anatomy. The texture pair is drawn from ``textures`` at a
+    random index from torch's generator (a seeded run draws the same pairs)."""
+
+    def __init__(self, dataset: Dataset, textures: TextureMotionDataset):
+        self.dataset = dataset
+        self.textures = textures
+
+    def __len__(self) -> int:
+        return len(self.dataset)
+
+    def __getitem__(self, index: int) -> dict:
+        item = dict(self.dataset[index])
+        pair = self.textures[int(torch.randint(0, len(self.textures), ()))]
+        item.update({f"known_{k}": pair[k] for k in ("reference", "deformed", "flow", "valid")})
+        return item
