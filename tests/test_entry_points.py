@@ -190,7 +190,7 @@ def test_distillation_experiment_trains_with_all_its_terms(tiny_dataset, tmp_pat
     assert metrics["train/teacher"] > 0 and metrics["train/known_motion"] > 0
 
 
-def test_pretrain_on_synthetic_warps_then_finetune_from_its_checkpoint(tiny_dataset, tmp_path):
+def test_pretrain_on_textures_then_finetune_from_its_checkpoint(tiny_dataset, tmp_path):
     """The two stages of `make uraft`: experiment=uraft_pretrain, then uraft_finetune from its checkpoint."""
     import numpy as np
 
