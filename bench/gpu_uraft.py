@@ -1,12 +1,15 @@
 """U-RAFT's training schedule on one GPU, then its registration table: the one script a GPU session runs.
 
     python bench/gpu_uraft.py --out DIR [--losses us cyclic fa_cyclic] [--seeds 1 2 3] [--steps 4000]
-        [--batch 16] [--crop 256] [--precision bf16-mixed] [--methods identity mean_field ...] [--cpu]
-        [--train OVERRIDE ...] [--eval OVERRIDE ...]
+        [--pretrain-steps 0] [--finetune-lr 1e-4] [--batch 16] [--crop 256] [--precision bf16-mixed]
+        [--methods identity mean_field ...] [--cpu] [--train OVERRIDE ...] [--eval OVERRIDE ...]
 
 For each loss and training seed: ``train.py experiment=uraft_phantom loss=<loss> seed=<seed>`` at the given
 length, batch and crop (``--train`` adds Hydra overrides, e.g. ``data.known_motion={}
-loss.known_motion_weight=0.2``), resumed from its ``last.ckpt`` when a run folder already holds one; then one
+loss.known_motion_weight=0.2``, or ``experiment=uraft_distill``), resumed from its ``last.ckpt`` when a run folder
+already holds one. With ``--pretrain-steps N``, each seed first pre-trains on generated textures
+(``experiment=uraft_pretrain``, ``DIR/pretrain_seed<k>/``, at ``--crop``) and every run of that seed starts from its
+``last.ckpt`` at ``--finetune-lr`` (docs/registration.md, "Pre-training on generated textures"). Then one
 ``eval.py`` table of every trained network beside ``--methods`` (the default leaves out Demons: SimpleITK is
 not on the GPU machine) on the fresh test set. Writes ``DIR/<loss>_seed<k>/`` (checkpoints, logs), ``DIR/eval/``
 (registration.md, registration_differences.md) and ``DIR/schedule.md`` (what ran and how long).
@@ -45,15 +48,33 @@ def trainer_overrides(args) -> list[str]:
     return ["trainer=cpu"] if args.cpu else ["trainer=gpu", f"trainer.precision={args.precision}"]
 
 
-def train_overrides(args, loss: str, seed: int, run_dir: Path) -> list[str]:
-    """train.py's overrides for one run of the schedule (resumed from ``last.ckpt`` when there is one)."""
-    overrides = [
-        "experiment=uraft_phantom", f"loss={loss}", f"seed={seed}", *trainer_overrides(args), f"trainer.max_steps={args.steps}",
-        f"trainer.val_check_interval={max(1, args.steps // 4)}", f"data.batch_size={args.batch}",
-        f"data.train_crop={args.crop}", f"model.name=uraft_{loss}_seed{seed}", "test=false", "logger=csv", *args.train,
-    ]
+def _resumed(overrides: list[str], run_dir: Path) -> list[str]:
+    """``overrides``, resumed from the run folder's ``last.ckpt`` when there is one."""
     last = run_dir / "checkpoints" / "last.ckpt"
     return overrides + ([f"ckpt_path={last}"] if last.is_file() else [])
+
+
+def pretrain_overrides(args, seed: int, run_dir: Path) -> list[str]:
+    """train.py's overrides for one seed's pre-training on generated textures (``experiment=uraft_pretrain``)."""
+    steps = args.pretrain_steps
+    return _resumed([
+        "experiment=uraft_pretrain", f"seed={seed}", *trainer_overrides(args), f"trainer.max_steps={steps}",
+        f"trainer.val_check_interval={max(1, steps // 4)}", f"data.batch_size={args.batch}", f"data.train_crop={args.crop}",
+        f"model.name=raft_textures_seed{seed}", "test=false", "logger=csv",
+    ], run_dir)
+
+
+def train_overrides(args, loss: str, seed: int, run_dir: Path, pretrained: Path | None = None) -> list[str]:
+    """train.py's overrides for one run of the schedule, from ``pretrained`` (a pre-training's ``last.ckpt``) at
+    ``--finetune-lr`` when given; resumed from ``last.ckpt`` when there is one."""
+    start = [] if pretrained is None else [
+        f"model.net.pretrained={pretrained}", f"model.optimizer.lr={args.finetune_lr}", f"model.scheduler.max_lr={args.finetune_lr}",
+    ]
+    return _resumed([
+        "experiment=uraft_phantom", f"loss={loss}", f"seed={seed}", *trainer_overrides(args), f"trainer.max_steps={args.steps}",
+        f"trainer.val_check_interval={max(1, args.steps // 4)}", f"data.batch_size={args.batch}",
+        f"data.train_crop={args.crop}", f"model.name=uraft_{loss}_seed{seed}", "test=false", "logger=csv", *start, *args.train,
+    ], run_dir)
 
 
 def main() -> None:
@@ -62,6 +83,8 @@ def main() -> None:
     parser.add_argument("--losses", nargs="+", default=["us"], choices=["us", "cyclic", "fa_cyclic"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
     parser.add_argument("--steps", type=int, default=4000)
+    parser.add_argument("--pretrain-steps", type=int, default=0, help="pre-training steps on generated textures per seed (0: none)")
+    parser.add_argument("--finetune-lr", type=float, default=1.0e-4, help="learning rate of runs started from a pre-training")
     parser.add_argument("--batch", type=int, default=16)
     parser.add_argument("--crop", type=int, default=256, help="training crop side, px (the phantom's images are 256)")
     parser.add_argument("--precision", default="bf16-mixed", help="Lightning precision of the network on the GPU")
@@ -70,8 +93,8 @@ def main() -> None:
     parser.add_argument("--train", nargs="*", default=[], metavar="OVERRIDE", help="more train.py overrides")
     parser.add_argument("--eval", nargs="*", default=[], metavar="OVERRIDE", help="more eval.py overrides")
     args = parser.parse_args()
-    if args.steps < 1 or args.batch < 1:
-        parser.error(f"--steps, --batch: expected >= 1, got {args.steps} and {args.batch}")
+    if args.steps < 1 or args.batch < 1 or args.pretrain_steps < 0:
+        parser.error(f"--steps, --batch, --pretrain-steps: expected >= 1, >= 1, >= 0, got {args.steps}, {args.batch}, {args.pretrain_steps}")
 
     from usflow.cli.common import compose_config
     from usflow.cli.evaluate import evaluate
@@ -83,11 +106,19 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     log = ["| run | steps | minutes |", "|---|---|---|"]
     checkpoints = []
+    pretrained = {}
+    for seed in args.seeds if args.pretrain_steps else []:
+        run_dir = out / f"pretrain_seed{seed}"
+        start = time.perf_counter()
+        train(compose_config(configs, "train", pretrain_overrides(args, seed, run_dir), run_dir))
+        pretrained[seed] = run_dir / "checkpoints" / "last.ckpt"
+        log.append(f"| {run_dir.name} | {args.pretrain_steps} | {(time.perf_counter() - start) / 60:.1f} |")
+        (out / "schedule.md").write_text("\n".join(log) + "\n")
     for loss in args.losses:
         for seed in args.seeds:
             run_dir = out / f"{loss}_seed{seed}"
             start = time.perf_counter()
-            train(compose_config(configs, "train", train_overrides(args, loss, seed, run_dir), run_dir))
+            train(compose_config(configs, "train", train_overrides(args, loss, seed, run_dir, pretrained.get(seed)), run_dir))
             checkpoints.append(run_dir / "checkpoints" / "best.ckpt")
             log.append(f"| {run_dir.name} | {args.steps} | {(time.perf_counter() - start) / 60:.1f} |")
             (out / "schedule.md").write_text("\n".join(log) + "\n")
