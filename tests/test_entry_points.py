@@ -191,7 +191,7 @@ def test_distillation_experiment_trains_with_all_its_terms(tiny_dataset, tmp_pat
 
 
 def test_pretrain_on_textures_then_finetune_from_its_checkpoint(tiny_dataset, tmp_path):
-    """The two stages of `make uraft`: experiment=uraft_pretrain, then uraft_finetune from its checkpoint."""
+    """Pre-training on generated textures (experiment=uraft_pretrain), then uraft_finetune from its checkpoint."""
     import numpy as np
 
     from usflow.registration import load_registrar, read_checkpoint

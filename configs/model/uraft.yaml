@@ -1,7 +1,7 @@
 # U-RAFT: torchvision RAFT + spatial-transformer warp, trained unsupervised (loss=us|cyclic|fa_cyclic); the
 # network alone (combinations with classical steps are pipelines: model=uraft_guided, configs/experiment/).
 # model.net.pretrained=PATH starts from a local torchvision RAFT state dict (the thesis starts from KITTI)
-# or a usflow checkpoint (experiment=uraft_pretrain: synthetic-warp pre-training, docs/registration.md).
+# or a usflow checkpoint (experiment=uraft_pretrain: pre-training on generated textures, docs/registration.md).
 _target_: usflow.tasks.registration.RegistrationTask
 name: uraft_${oc.select:loss.kind,untrained}
 net:

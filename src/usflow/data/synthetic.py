@@ -5,7 +5,7 @@ KITTI). Those weights cannot be downloaded here, and ultrasound speckle is far f
 usflow offers the same idea on the user's own frames: take any frame (no label, no ground truth),
 draw a random smooth deformation ``u``, and make the pair ``(reference = frame, deformed =
 warp(frame, u))`` whose flow is ``u`` by construction. A network pre-trained on such pairs
-(``experiment=uraft_pretrain``) is then fine-tuned by the unsupervised U-RAFT losses on the real pairs
+(``experiment=uraft_pretrain data=synthetic_warps``) is then fine-tuned by the unsupervised U-RAFT losses on the real pairs
 (``experiment=uraft_finetune model.net.pretrained=CKPT``). On the phantom default it learnt the synthetic
 task but did not transfer within a CPU budget (docs/registration.md, "What was tried").
 
