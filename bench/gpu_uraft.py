@@ -48,20 +48,20 @@ def trainer_overrides(args) -> list[str]:
     return ["trainer=cpu"] if args.cpu else ["trainer=gpu", f"trainer.precision={args.precision}"]
 
 
-def _resumed(overrides: list[str], run_dir: Path) -> list[str]:
-    """``overrides``, resumed from the run folder's ``last.ckpt`` when there is one."""
+def _run_overrides(args, experiment: str, seed: int, steps: int, name: str, run_dir: Path) -> list[str]:
+    """What every training of the schedule shares: experiment, seed, trainer, length, batch, crop and name;
+    resumed from the run folder's ``last.ckpt`` when there is one."""
     last = run_dir / "checkpoints" / "last.ckpt"
-    return overrides + ([f"ckpt_path={last}"] if last.is_file() else [])
+    return [
+        f"experiment={experiment}", f"seed={seed}", *trainer_overrides(args), f"trainer.max_steps={steps}",
+        f"trainer.val_check_interval={max(1, steps // 4)}", f"data.batch_size={args.batch}", f"data.train_crop={args.crop}",
+        f"model.name={name}", "test=false", "logger=csv", *([f"ckpt_path={last}"] if last.is_file() else []),
+    ]
 
 
 def pretrain_overrides(args, seed: int, run_dir: Path) -> list[str]:
     """train.py's overrides for one seed's pre-training on generated textures (``experiment=uraft_pretrain``)."""
-    steps = args.pretrain_steps
-    return _resumed([
-        "experiment=uraft_pretrain", f"seed={seed}", *trainer_overrides(args), f"trainer.max_steps={steps}",
-        f"trainer.val_check_interval={max(1, steps // 4)}", f"data.batch_size={args.batch}", f"data.train_crop={args.crop}",
-        f"model.name=raft_textures_seed{seed}", "test=false", "logger=csv",
-    ], run_dir)
+    return _run_overrides(args, "uraft_pretrain", seed, args.pretrain_steps, f"raft_textures_seed{seed}", run_dir)
 
 
 def train_overrides(args, loss: str, seed: int, run_dir: Path, pretrained: Path | None = None) -> list[str]:
@@ -70,11 +70,8 @@ def train_overrides(args, loss: str, seed: int, run_dir: Path, pretrained: Path 
     start = [] if pretrained is None else [
         f"model.net.pretrained={pretrained}", f"model.optimizer.lr={args.finetune_lr}", f"model.scheduler.max_lr={args.finetune_lr}",
     ]
-    return _resumed([
-        "experiment=uraft_phantom", f"loss={loss}", f"seed={seed}", *trainer_overrides(args), f"trainer.max_steps={args.steps}",
-        f"trainer.val_check_interval={max(1, args.steps // 4)}", f"data.batch_size={args.batch}",
-        f"data.train_crop={args.crop}", f"model.name=uraft_{loss}_seed{seed}", "test=false", "logger=csv", *start, *args.train,
-    ], run_dir)
+    run = _run_overrides(args, "uraft_phantom", seed, args.steps, f"uraft_{loss}_seed{seed}", run_dir)
+    return [*run, f"loss={loss}", *start, *args.train]
 
 
 def main() -> None:

@@ -183,8 +183,8 @@ class RegistrationDataModule(UltrasoundDataModule):
             raise ValueError(f"known_motion_images: expected 'crops' or 'textures', got {known_motion_images!r}")
         if known_motion_images == "textures" and (known_motion is None or _plain(known_motion)):
             raise ValueError("known_motion: texture pairs are moved as in pre-training; set data.known_motion={} with known_motion_images=textures")
-        if known_motion_images == "textures" and train_crop is None:
-            raise ValueError("train_crop: texture pairs need a size in px (e.g. data.train_crop=128)")
+        if known_motion_images == "textures":
+            _check_texture_crop(train_crop)
         self.known_motion_images = known_motion_images
         if teacher is not None and not isinstance(teacher, Registrar):
             raise ValueError(f"teacher: expected a registrar (a config with _target_), got {type(teacher).__name__}")
@@ -267,8 +267,7 @@ class TextureMotionDataModule(RegistrationDataModule):
             if kwargs.get(name) is not None:
                 raise ValueError(f"{name}: texture pairs carry their own flows; it applies to force pairs (data=palpation_pairs)")
         super().__init__(root, **kwargs)
-        if self.train_crop is None:
-            raise ValueError("train_crop: texture pairs need a size in px (e.g. data.train_crop=128)")
+        _check_texture_crop(self.train_crop)
         self.train_length, self.texture_seed, self.jitter = train_length, texture_seed, jitter
 
     def build(self, split: str) -> Dataset:
@@ -307,6 +306,12 @@ def _read(root: Path) -> UltrasoundDataset:
         log.warning("%s: simulated by simulator version %s, this usflow simulates version %d; using it as given",
                     root, recorded, SIMULATOR_VERSION)
     return dataset
+
+
+def _check_texture_crop(train_crop: int | None) -> None:
+    """Texture pairs are generated at the training crop's size: one must be set."""
+    if train_crop is None:
+        raise ValueError("train_crop: texture pairs need a size in px (e.g. data.train_crop=128)")
 
 
 def _plain(cfg) -> dict:

@@ -25,8 +25,8 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from usflow.data.synthetic import WarpDistribution, decorrelate_speckle, random_smooth_flow
-from usflow.flow import flow_to_torch, source_inside, warp
+from usflow.data.synthetic import WarpDistribution, decorrelate_speckle, pair_tensors, random_smooth_flow
+from usflow.flow import source_inside, warp
 
 KEYS = ("known_reference", "known_deformed", "known_flow", "known_valid")
 
@@ -92,10 +92,10 @@ class KnownMotionDataset(Dataset):
         item = dict(self.dataset[index])
         rng = np.random.default_rng(int(torch.randint(0, 2**62, ())))
         pair = known_motion_pair(item["reference"][0].numpy(), rng, self.motion)
-        item.update({
-            "known_reference": torch.from_numpy(pair["reference"])[None],
-            "known_deformed": torch.from_numpy(pair["deformed"])[None],
-            "known_flow": flow_to_torch(pair["flow"]),
-            "known_valid": torch.from_numpy(pair["valid"]),
-        })
+        item.update(as_known_motion(pair_tensors(pair["reference"], pair["deformed"], pair["flow"], pair["valid"])))
         return item
+
+
+def as_known_motion(pair: dict) -> dict:
+    """A training pair's ``reference``, ``deformed``, ``flow``, ``valid`` under the known-motion keys (:data:`KEYS`)."""
+    return {key: pair[key.removeprefix("known_")] for key in KEYS}

@@ -136,16 +136,23 @@ class SyntheticWarpDataset(Dataset):
         deformed = decorrelate_speckle(warp(reference, flow), rng, self.distribution.decorrelation)
         deformed = _photometric(deformed, rng, self.distribution.noise)
         reference = _photometric(reference, rng, self.distribution.noise, blur=False)
-        item = {
-            "reference": torch.from_numpy(reference)[None],
-            "deformed": torch.from_numpy(deformed)[None],
-            "flow": flow_to_torch(flow),
-            "valid": torch.from_numpy(source_inside(flow)),
-        }
+        item = pair_tensors(reference, deformed, flow)
         if self.crop_size:
             top, left = (int(rng.integers(0, n - self.crop_size + 1)) for n in (h, w))
             item = crop_item(item, top, left, self.crop_size)
         return item
+
+
+def pair_tensors(reference: np.ndarray, deformed: np.ndarray, flow: np.ndarray, valid: np.ndarray | None = None) -> dict:
+    """A pair with a known flow as a training item: ``reference``, ``deformed`` ``(H, W)`` → ``(1, H, W)``
+    tensors, ``flow`` ``(H, W, 2)`` → ``(2, H, W)``, ``valid`` ``(H, W)`` bool (``None``: the pixels whose source
+    ``x + flow(x)`` lies inside the image)."""
+    return {
+        "reference": torch.from_numpy(reference)[None],
+        "deformed": torch.from_numpy(deformed)[None],
+        "flow": flow_to_torch(flow),
+        "valid": torch.from_numpy(source_inside(flow) if valid is None else valid),
+    }
 
 
 def decorrelate_speckle(image: np.ndarray, rng: np.random.Generator, amplitude: float) -> np.ndarray:

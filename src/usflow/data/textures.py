@@ -28,9 +28,8 @@ from scipy.ndimage import gaussian_filter
 from scipy.signal import fftconvolve
 from torch.utils.data import Dataset
 
-from usflow.data.known_motion import KnownMotion, known_motion_pair
-from usflow.data.synthetic import WarpDistribution
-from usflow.flow import flow_to_torch, source_inside
+from usflow.data.known_motion import KnownMotion, as_known_motion, known_motion_pair
+from usflow.data.synthetic import WarpDistribution, pair_tensors
 
 # the motion of pre-training pairs (px of a 160 px texture): identical frames and sub-pixel shifts as often
 # as the known-answer checks ask, smooth warps from sub-pixel to about 30 px for the rest
@@ -132,13 +131,7 @@ class TextureMotionDataset(Dataset):
         pair = known_motion_pair(random_ultrasound_texture(self.size + 2 * self.margin, rng), rng, self.motion)
         inner = slice(self.margin, self.margin + self.size)
         reference, deformed = (photometric_jitter(pair[k][inner, inner], rng, self.jitter) for k in ("reference", "deformed"))
-        flow = np.ascontiguousarray(pair["flow"][inner, inner])
-        return {
-            "reference": torch.from_numpy(reference)[None],
-            "deformed": torch.from_numpy(deformed)[None],
-            "flow": flow_to_torch(flow),
-            "valid": torch.from_numpy(source_inside(flow)),
-        }
+        return pair_tensors(reference, deformed, np.ascontiguousarray(pair["flow"][inner, inner]))
 
 
 class WithTexturePairs(Dataset):
@@ -157,5 +150,5 @@ class WithTexturePairs(Dataset):
     def __getitem__(self, index: int) -> dict:
         item = dict(self.dataset[index])
         pair = self.textures[int(torch.randint(0, len(self.textures), ()))]
-        item.update({f"known_{k}": pair[k] for k in ("reference", "deformed", "flow", "valid")})
+        item.update(as_known_motion(pair))
         return item
