@@ -9,3 +9,4 @@ train_crop: 128
 train_length: 20000   # pairs per epoch (a pair is drawn afresh from its index)
 texture_seed: 0
 jitter: 0.15          # photometric jitter of each image: gamma exp(±j), gain 1 ± j, offset ± j/4
+fluid_probability: 0.0  # how often a texture has one large anechoic (fluid) region

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import torch
+from scipy.ndimage import uniform_filter
 
 from usflow.data.datamodules import TextureMotionDataModule
 from usflow.data.known_motion import KnownMotion
@@ -76,3 +77,15 @@ def test_fine_tuning_can_rehearse_texture_pairs_in_place_of_crop_pairs(tiny_data
         RegistrationDataModule(str(tiny_dataset), train_crop=32, known_motion={"p_zero": 0.5}, known_motion_images="textures")
     with pytest.raises(ValueError, match="known_motion_images"):
         RegistrationDataModule(str(tiny_dataset), train_crop=32, known_motion={}, known_motion_images="phantom")
+
+
+def test_fluid_regions_are_large_and_dark_and_off_by_default():
+    plain = random_ultrasound_texture(96, np.random.default_rng(3))
+    assert np.array_equal(random_ultrasound_texture(96, np.random.default_rng(3), fluid_probability=0.0), plain)
+    # the darkest 21 × 21 window: speckle with shadows keeps some echo, a fluid region holds almost none
+    darkest = lambda image: float(uniform_filter(image, 21).min())  # noqa: E731
+    fluid = [darkest(random_ultrasound_texture(96, np.random.default_rng(s), fluid_probability=1.0)) for s in range(6)]
+    tissue = [darkest(random_ultrasound_texture(96, np.random.default_rng(s))) for s in range(6)]
+    assert np.median(fluid) < 0.01 and np.median(tissue) > 0.02
+    with pytest.raises(ValueError, match="fluid_probability"):
+        TextureMotionDataset(fluid_probability=1.5)

@@ -259,21 +259,25 @@ class TextureMotionDataModule(RegistrationDataModule):
     """Training on known-motion pairs of generated textures (:mod:`usflow.data.textures`: no frame of any
     dataset is used); validation and test on the force pairs, like :class:`RegistrationDataModule`.
 
-    ``train_length``: pairs per epoch; ``texture_seed``: seeds the pairs; ``jitter``: photometric jitter.
+    ``train_length``: pairs per epoch; ``texture_seed``: seeds the pairs; ``jitter``: photometric jitter;
+    ``fluid_probability``: how often a texture has a large anechoic region.
     """
 
-    def __init__(self, root: str | None = None, *, train_length: int = 20000, texture_seed: int = 0, jitter: float = 0.15, **kwargs):
+    def __init__(self, root: str | None = None, *, train_length: int = 20000, texture_seed: int = 0, jitter: float = 0.15,
+                 fluid_probability: float = 0.0, **kwargs):
         for name in ("teacher", "known_motion"):
             if kwargs.get(name) is not None:
                 raise ValueError(f"{name}: texture pairs carry their own flows; it applies to force pairs (data=palpation_pairs)")
         super().__init__(root, **kwargs)
         _check_texture_crop(self.train_crop)
         self.train_length, self.texture_seed, self.jitter = train_length, texture_seed, jitter
+        self.fluid_probability = fluid_probability
 
     def build(self, split: str) -> Dataset:
         if split != "train":
             return super().build(split)
-        return TextureMotionDataset(length=self.train_length, size=self.train_crop, jitter=self.jitter, seed=self.texture_seed)
+        return TextureMotionDataset(length=self.train_length, size=self.train_crop, jitter=self.jitter,
+                                    fluid_probability=self.fluid_probability, seed=self.texture_seed)
 
 
 class ForceSequenceDataModule(UltrasoundDataModule):

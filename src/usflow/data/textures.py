@@ -14,6 +14,10 @@ The echogenicity map (linear amplitude scale) is the product of
 * 1–6 layers: boundaries ``y = a + b·x + c·sin(2π x / period + φ)`` with their own level each;
 * 0–4 ellipses, dark (a lumen, ×0.02–0.3) or bright (an inclusion, ×1.5–4);
 * 0–3 specular lines (thin bright curves), each with probability ½ casting an acoustic shadow below;
+* with probability ``fluid_probability`` (0 unless asked), one large anechoic region — fluid, as a bladder, a
+  cyst or a vessel in long axis fills a good part of a clinical frame — an ellipse with semi-axes of 15–50 %
+  of the side at ×0.003–0.03, where the image holds little but noise and motion can only be inferred from
+  the tissue around it;
 
 and the speckle is drawn at that amplitude, blurred by a random PSF (axial σ 0.5–1.5 px modulated at
 0.1–0.35 cycles/px, lateral σ 0.7–2.5 px), attenuated with depth, log-compressed over a random dynamic range
@@ -40,11 +44,15 @@ PRETRAINING_MOTION = KnownMotion(
 )
 
 
-def random_ultrasound_texture(size: int, rng: np.random.Generator) -> np.ndarray:
+def random_ultrasound_texture(size: int, rng: np.random.Generator, *, fluid_probability: float = 0.0) -> np.ndarray:
     """One generated B-mode-like image ``(size, size)`` float32 in [0, 1] (module docstring)."""
     if size < 16:
         raise ValueError(f"size: expected at least 16 px, got {size}")
+    if not 0.0 <= fluid_probability <= 1.0:
+        raise ValueError(f"fluid_probability: expected a probability in [0, 1], got {fluid_probability}")
     amplitude = _echogenicity(size, rng)
+    if fluid_probability > 0 and rng.uniform() < fluid_probability:  # no draw at 0: earlier textures unchanged
+        amplitude = amplitude * _fluid_region(size, rng)
     scatterers = (rng.standard_normal((size, size)) + 1j * rng.standard_normal((size, size))) * amplitude
     envelope = np.abs(fftconvolve(scatterers, _point_spread(rng), mode="same"))
     depth = np.arange(size, dtype=np.float64)[:, None] / size
@@ -82,6 +90,15 @@ def _echogenicity(size: int, rng: np.random.Generator) -> np.ndarray:
     return amplitude
 
 
+def _fluid_region(size: int, rng: np.random.Generator) -> np.ndarray:
+    """Echogenicity factor ``(size, size)``: 1, and ×0.003–0.03 inside one large random ellipse (anechoic fluid)."""
+    ys, xs = np.mgrid[0:size, 0:size].astype(np.float64)
+    cy, cx = rng.uniform(0, size, size=2)
+    ry, rx = rng.uniform(0.15, 0.5, size=2) * size
+    inside = ((ys - cy) / ry) ** 2 + ((xs - cx) / rx) ** 2 < 1
+    return np.where(inside, rng.uniform(0.003, 0.03), 1.0)
+
+
 def _point_spread(rng: np.random.Generator) -> np.ndarray:
     """A complex analytic point-spread function: Gaussian envelope, axial carrier (module docstring)."""
     axial, lateral = rng.uniform(0.5, 1.5), rng.uniform(0.7, 2.5)
@@ -106,7 +123,8 @@ class TextureMotionDataset(Dataset):
     a copy moved by a flow drawn by :func:`usflow.data.known_motion.known_motion_pair` with ``motion``
     (zero, a shift, or a smooth warp; independent noise on each image), both jittered photometrically
     (:func:`photometric_jitter`, ``jitter``), cropped to the central ``size`` px: the margin supplies what
-    moves into the crop, ``valid`` marks the pixels whose source lies inside the crop.
+    moves into the crop, ``valid`` marks the pixels whose source lies inside the crop. ``fluid_probability``:
+    how often a texture has a large anechoic region (:func:`random_ultrasound_texture`).
 
     Items as :class:`usflow.data.synthetic.SyntheticWarpDataset`'s: ``reference``, ``deformed`` ``(1, S, S)``
     float32, ``flow`` ``(2, S, S)`` (``deformed(x) ≈ reference(x + flow(x))``) and ``valid`` ``(S, S)`` bool.
@@ -114,21 +132,25 @@ class TextureMotionDataset(Dataset):
     """
 
     def __init__(self, *, length: int = 20000, size: int = 128, margin: int = 16, motion: KnownMotion = PRETRAINING_MOTION,
-                 jitter: float = 0.15, seed: int = 0):
+                 jitter: float = 0.15, fluid_probability: float = 0.0, seed: int = 0):
         if length < 1:
             raise ValueError(f"length: expected >= 1 pairs per epoch, got {length}")
         if size < 16 or margin < 0:
             raise ValueError(f"size, margin: expected >= 16 and >= 0 px, got {size}, {margin}")
         if jitter < 0:
             raise ValueError(f"jitter: expected >= 0, got {jitter}")
+        if not 0.0 <= fluid_probability <= 1.0:
+            raise ValueError(f"fluid_probability: expected a probability in [0, 1], got {fluid_probability}")
         self.length, self.size, self.margin, self.motion, self.jitter, self.seed = length, size, margin, motion, jitter, seed
+        self.fluid_probability = fluid_probability
 
     def __len__(self) -> int:
         return self.length
 
     def __getitem__(self, index: int) -> dict:
         rng = np.random.default_rng([self.seed, index])
-        pair = known_motion_pair(random_ultrasound_texture(self.size + 2 * self.margin, rng), rng, self.motion)
+        texture = random_ultrasound_texture(self.size + 2 * self.margin, rng, fluid_probability=self.fluid_probability)
+        pair = known_motion_pair(texture, rng, self.motion)
         inner = slice(self.margin, self.margin + self.size)
         reference, deformed = (photometric_jitter(pair[k][inner, inner], rng, self.jitter) for k in ("reference", "deformed"))
         return pair_tensors(reference, deformed, np.ascontiguousarray(pair["flow"][inner, inner]))
