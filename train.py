@@ -1,4 +1,5 @@
-"""Entry point: `python train.py [overrides]` (Hydra; configs/train.yaml). The logic is in usflow.cli.train."""
+"""Entry point: `python train.py [overrides]` (Hydra; configs/train.yaml). The logic is in usflow.cli.train; a
+recipe (several jobs in stages, e.g. `python train.py model=uraft loss=us`) in usflow.cli.recipe."""
 
 import os
 
@@ -10,9 +11,19 @@ os.environ.setdefault("USFLOW_ROOT", os.path.dirname(os.path.abspath(__file__)))
 
 @hydra.main(version_base="1.3", config_path="configs", config_name="train")
 def main(cfg: DictConfig):
+    from hydra.core.hydra_config import HydraConfig
+
+    from usflow.cli.recipe import load_recipe, recipe_name, run_recipe
     from usflow.cli.train import train
 
-    metrics = train(cfg)
+    runtime = HydraConfig.get()
+    recipe = recipe_name(cfg, runtime.runtime.choices)
+    if recipe:
+        configs = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
+        stages = load_recipe(os.path.join(configs, "recipes", f"{recipe}.yaml"))
+        metrics = run_recipe(recipe, stages, configs, list(runtime.overrides.task), cfg.paths.output_dir, train)
+    else:
+        metrics = train(cfg)
     return metrics.get(cfg.get("optimized_metric"))  # the value Hydra sweepers optimise
 
 

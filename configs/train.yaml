@@ -18,5 +18,7 @@ tags: [dev]
 train: true        # fit (skipped, with a log line, for models without trainable parameters)
 test: true         # test on the test split's pair sets; writes results.md / results.csv and figures
 ckpt_path: null    # resume training from this checkpoint
+recipe: auto       # auto: model=uraft without an experiment runs configs/recipes/uraft.yaml (pre-training, then
+                   # fine-tuning); a name: configs/recipes/<name>.yaml; null: this one job
 seed: 12345
 optimized_metric: val/ssim   # returned to Hydra sweepers

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import lightning as L
 from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
 from hydra.core.hydra_config import HydraConfig
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf, open_dict
@@ -25,6 +26,7 @@ OmegaConf.register_new_resolver("usflow.required", _required, replace=True)
 def compose_config(config_dir: str | Path, name: str, overrides: list[str], output_dir: str | Path) -> DictConfig:
     """``<config_dir>/<name>.yaml`` with ``overrides``, as its entry point would see it, writing to
     ``output_dir`` without changing the working directory (Hydra's runtime config set; for scripts and tests)."""
+    GlobalHydra.instance().clear()  # composing inside a running entry point (a recipe's stages)
     with initialize_config_dir(config_dir=str(config_dir), version_base="1.3"):
         cfg = compose(config_name=name, overrides=overrides, return_hydra_config=True)
     HydraConfig().set_config(cfg)

@@ -1,0 +1,112 @@
+"""Training recipes: a model trained in stages, each stage one ``train.py`` job started from the previous one.
+
+``configs/recipes/<name>.yaml`` lists the stages: a name (its output folder under the job's output folder), the
+overrides that make its config (usually an experiment), where the next stage takes its weights from, and the
+seconds per training step measured on this project's 2-core machine (the estimate printed before anything runs).
+The user's own command-line overrides apply to the last stage; earlier stages get only those that name the data
+or the seed (:data:`PASSED_TO_EVERY_STAGE`), so that ``loss=cyclic`` changes the fine-tuning, not the
+pre-training. A stage whose ``last.ckpt`` has reached its step count is skipped; one interrupted is resumed from
+it: rerunning the same command with the same ``paths.output_dir`` continues where it stopped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+import yaml
+from omegaconf import DictConfig, open_dict
+
+from usflow.cli.common import compose_config, log
+
+# overrides of the user's command line that reach every stage, not only the last
+PASSED_TO_EVERY_STAGE = ("seed=", "data.root=", "data.default_root=", "paths.data_dir=", "trainer.accelerator=", "trainer.devices=")
+# group choices that pick what runs; a recipe decides these itself
+RECIPE_CHOICES = ("model=", "experiment=", "recipe=")
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One stage: ``overrides`` compose its config; its weights start the next stage through ``hands_on``
+    (``model.net.pretrained`` = this stage's ``checkpoints/<checkpoint>``)."""
+
+    name: str
+    overrides: tuple[str, ...]
+    seconds_per_step: float
+    setup_minutes: float = 0.0
+    checkpoint: str = "last.ckpt"
+    hands_on: str = "model.net.pretrained"
+
+
+def load_recipe(path: str | Path) -> list[Stage]:
+    """The stages of a recipe file; one line naming the file and the problem otherwise."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"recipe {path}: no such file (recipes are configs/recipes/<name>.yaml)")
+    stages = (yaml.safe_load(path.read_text()) or {}).get("stages")
+    if not isinstance(stages, list) or not stages:
+        raise ValueError(f"recipe {path}: expected a non-empty list under 'stages'")
+    try:
+        return [Stage(**{**entry, "overrides": tuple(entry["overrides"])}) for entry in stages]
+    except (TypeError, KeyError) as error:
+        raise ValueError(f"recipe {path}: each stage needs name, overrides and seconds_per_step ({error})") from None
+
+
+def recipe_name(cfg: DictConfig, choices: dict) -> str | None:
+    """The recipe a job runs: ``cfg.recipe`` by name; ``auto`` (the default) picks ``uraft`` for
+    ``model=uraft`` chosen without an experiment, and none otherwise; ``null``: none (this job alone)."""
+    name = cfg.get("recipe")
+    if name == "auto":
+        return "uraft" if choices.get("model") == "uraft" and choices.get("experiment") is None else None
+    return name
+
+
+def stage_configs(config_dir: str | Path, stages: list[Stage], user_overrides: list[str], output_dir: str | Path) -> list[DictConfig]:
+    """Each stage's composed config, writing to ``<output_dir>/<stage name>`` and starting from the previous
+    stage's checkpoint."""
+    own = [o for o in user_overrides if not o.startswith(RECIPE_CHOICES) and not o.startswith("paths.output_dir=")]
+    configs, previous = [], None
+    for i, stage in enumerate(stages):
+        passed = own if i == len(stages) - 1 else [o for o in own if o.startswith(PASSED_TO_EVERY_STAGE)]
+        start = [f"{stages[i - 1].hands_on}={previous}"] if previous else []
+        out = Path(output_dir) / stage.name
+        configs.append(compose_config(config_dir, "train", [*stage.overrides, *start, *passed, "recipe=null"], out))
+        previous = out / "checkpoints" / stage.checkpoint
+    return configs
+
+
+def estimate_minutes(stages: list[Stage], configs: list[DictConfig]) -> list[float]:
+    """Minutes per stage on this project's 2-core machine: its steps × the measured seconds per step, plus set-up."""
+    return [s.setup_minutes + s.seconds_per_step * int(c.trainer.max_steps) / 60 for s, c in zip(stages, configs)]
+
+
+def stage_state(cfg: DictConfig) -> str:
+    """``"done"`` (its last.ckpt has reached ``trainer.max_steps``), ``"resume"`` (it exists, short of it) or ``"new"``."""
+    last = Path(cfg.paths.output_dir) / "checkpoints" / "last.ckpt"
+    if not last.is_file():
+        return "new"
+    step = torch.load(last, map_location="cpu", weights_only=False).get("global_step", 0)
+    return "done" if step >= int(cfg.trainer.max_steps) else "resume"
+
+
+def run_recipe(name: str, stages: list[Stage], config_dir: str | Path, user_overrides: list[str], output_dir: str | Path,
+               train) -> dict[str, float]:
+    """Run ``stages`` in order with ``train`` (:func:`usflow.cli.train.train`), each composed from ``config_dir``'s
+    train.yaml; the last stage run's metrics. Prints the plan and its time estimate first."""
+    configs = stage_configs(config_dir, stages, user_overrides, output_dir)
+    minutes = estimate_minutes(stages, configs)
+    print(f"recipe {name}: {len(stages)} stages, about {sum(minutes):.0f} min on 2 CPU threads (measured here; a GPU: bench/gpu_uraft.py)")
+    for stage, cfg, m in zip(stages, configs, minutes):
+        print(f"  {stage.name}: {cfg.trainer.max_steps} steps, ~{m:.0f} min -> {cfg.paths.output_dir} ({stage_state(cfg)})")
+    metrics: dict[str, float] = {}
+    for stage, cfg in zip(stages, configs):
+        state = stage_state(cfg)
+        if state == "done":
+            log.info("recipe %s: stage %s already finished in %s, skipped", name, stage.name, cfg.paths.output_dir)
+            continue
+        if state == "resume":
+            with open_dict(cfg):
+                cfg.ckpt_path = str(Path(cfg.paths.output_dir) / "checkpoints" / "last.ckpt")
+        metrics = train(cfg)
+    return metrics

@@ -1,0 +1,74 @@
+"""Recipes: a model trained in stages (usflow.cli.recipe), e.g. `python train.py model=uraft loss=cyclic`."""
+
+from pathlib import Path
+
+import pytest
+import torch
+from omegaconf import open_dict
+
+from usflow.cli.recipe import Stage, estimate_minutes, load_recipe, recipe_name, run_recipe, stage_configs, stage_state
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = ROOT / "configs"
+URAFT = load_recipe(CONFIGS / "recipes" / "uraft.yaml")
+
+
+def test_model_uraft_without_an_experiment_runs_the_uraft_recipe():
+    auto = {"recipe": "auto"}
+    assert recipe_name(auto, {"model": "uraft", "experiment": None}) == "uraft"
+    assert recipe_name(auto, {"model": "uraft", "experiment": "uraft_phantom"}) is None
+    assert recipe_name(auto, {"model": "dis", "experiment": None}) is None
+    assert recipe_name({"recipe": None}, {"model": "uraft", "experiment": None}) is None
+    assert recipe_name({"recipe": "uraft"}, {"model": "dis", "experiment": None}) == "uraft"
+
+
+def test_the_loss_and_other_settings_reach_the_fine_tuning_and_only_the_seed_and_data_reach_pretraining(tmp_path):
+    user = ["model=uraft", "loss=cyclic", "seed=3", "data.root=/my/data", "trainer.max_steps=7", "paths.output_dir=x"]
+    pretraining, finetuning = stage_configs(CONFIGS, URAFT, user, tmp_path)
+    assert pretraining.data._target_.endswith("TextureMotionDataModule") and pretraining.loss._target_.endswith("SupervisedFlowLoss")
+    assert pretraining.seed == 3 and pretraining.data.root == "/my/data" and pretraining.trainer.max_steps == 1800
+    assert pretraining.paths.output_dir == str(tmp_path / "pretraining") and not pretraining.test
+    assert finetuning.loss.kind == "cyclic" and finetuning.loss.teacher_weight > 0 and finetuning.data.teacher is not None
+    assert finetuning.trainer.max_steps == 7 and finetuning.seed == 3 and finetuning.model.optimizer.lr == 1.0e-4
+    assert finetuning.model.net.pretrained == str(tmp_path / "pretraining" / "checkpoints" / "last.ckpt")
+    assert [round(m) for m in estimate_minutes(URAFT, [pretraining, finetuning])] == [52, 3]
+
+
+def _fake_checkpoint(cfg, step):
+    last = Path(cfg.paths.output_dir) / "checkpoints" / "last.ckpt"
+    last.parent.mkdir(parents=True, exist_ok=True)
+    torch.save({"global_step": step}, last)
+
+
+def test_finished_stages_are_skipped_and_an_interrupted_one_is_resumed(tmp_path, capsys):
+    stages = [Stage("first", ("experiment=uraft_pretrain", "trainer.max_steps=4"), 60.0),
+              Stage("second", ("experiment=uraft_finetune", "trainer.max_steps=4"), 60.0)]
+    calls = []
+
+    def fake_train(cfg):
+        calls.append((Path(cfg.paths.output_dir).name, cfg.get("ckpt_path"), cfg.model.net.pretrained))
+        _fake_checkpoint(cfg, 4)
+        return {"val/ssim": 0.5}
+
+    first, second = stage_configs(CONFIGS, stages, [], tmp_path)
+    assert stage_state(first) == "new"
+    _fake_checkpoint(second, 2)  # the second stage was interrupted at step 2
+    assert stage_state(second) == "resume"
+    assert run_recipe("test", stages, CONFIGS, [], tmp_path, fake_train) == {"val/ssim": 0.5}
+    assert "2 stages, about 8 min" in capsys.readouterr().out
+    first_ckpt = str(tmp_path / "first" / "checkpoints" / "last.ckpt")
+    assert calls == [("first", None, None), ("second", str(tmp_path / "second" / "checkpoints" / "last.ckpt"), first_ckpt)]
+    assert stage_state(first) == stage_state(second) == "done"
+    calls.clear()
+    assert run_recipe("test", stages, CONFIGS, [], tmp_path, fake_train) == {} and calls == []  # all done: nothing runs
+
+
+def test_bad_recipe_files_are_refused_in_one_line(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no such file"):
+        load_recipe(tmp_path / "missing.yaml")
+    (tmp_path / "empty.yaml").write_text("stages: []\n")
+    with pytest.raises(ValueError, match="non-empty list"):
+        load_recipe(tmp_path / "empty.yaml")
+    (tmp_path / "bad.yaml").write_text("stages:\n  - name: x\n")
+    with pytest.raises(ValueError, match="seconds_per_step"):
+        load_recipe(tmp_path / "bad.yaml")
