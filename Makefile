@@ -28,31 +28,35 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) bench/bench_sim.py
 
-# U-RAFT from nothing (docs/registration.md): the network alone, trained unsupervised (loss=us) from scratch,
-# its table and its weights file (~17 min on 2 CPU cores). Never writes into an existing URAFT_DIR.
+# U-RAFT, the network alone, by its recipe (configs/recipes/uraft.yaml, docs/registration.md; ~90 min on 2 CPU
+# cores): pre-training on generated textures, then fine-tuning on the phantom without ground truth (loss us,
+# distillation of DIS, known-motion pairs); its table and its weights file. Rerunning after an interruption
+# continues where it stopped; a finished URAFT_DIR (its uraft.pt) is never written into.
 URAFT_DIR ?= outputs/uraft
 uraft: $(STAMP)
-	@test ! -e $(URAFT_DIR) || { echo "$(URAFT_DIR) exists: move it away or set URAFT_DIR=<new folder>"; exit 1; }
-	$(PY) train.py experiment=uraft_phantom loss=us trainer.max_steps=1200 trainer.val_check_interval=300 \
-		test=false paths.output_dir=$(URAFT_DIR)/us
-	$(PY) eval.py paths.output_dir=$(URAFT_DIR)/eval ckpt_path=$(URAFT_DIR)/us/checkpoints/best.ckpt
+	@test ! -e $(URAFT_DIR)/uraft.pt || { echo "$(URAFT_DIR)/uraft.pt exists: move it away or set URAFT_DIR=<new folder>"; exit 1; }
+	$(PY) train.py model=uraft loss=us test=false paths.output_dir=$(URAFT_DIR)
+	$(PY) eval.py paths.output_dir=$(URAFT_DIR)/eval ckpt_path=$(URAFT_DIR)/finetuning/checkpoints/best.ckpt
 	$(PY) -c "from usflow.registration import export_weights as e; \
-		print('weights:', e('$(URAFT_DIR)/us/checkpoints/best.ckpt', '$(URAFT_DIR)/uraft.pt'))"
+		print('weights:', e('$(URAFT_DIR)/finetuning/checkpoints/best.ckpt', '$(URAFT_DIR)/uraft.pt'))"
 
-# The pipeline uraft+dis+vr from `make uraft`'s network (~18 min more): a copy fine-tuned to correct DIS started
-# from the network's smoothed flow (experiment=uraft_guided), the same once more guided by that pipeline with DIS
-# at full resolution and a final variational refinement (experiment=uraft_chain), the table of both, the weights.
+# The pipeline uraft+dis+vr (~35 min on 2 CPU cores): a network trained unsupervised from scratch (loss us, 1200
+# steps), a copy fine-tuned to correct DIS started from the network's smoothed flow (experiment=uraft_guided),
+# the same once more guided by that pipeline with DIS at full resolution and a final variational refinement
+# (experiment=uraft_chain), the table of the three, the weights. Never writes into an existing CHAIN_DIR.
+CHAIN_DIR ?= outputs/uraft_chain
 uraft-chain: $(STAMP)
-	@test -e $(URAFT_DIR)/us/checkpoints/best.ckpt || { echo "$(URAFT_DIR)/us: no network; run make uraft first"; exit 1; }
-	@test ! -e $(URAFT_DIR)/guided || { echo "$(URAFT_DIR)/guided exists: move it away or set URAFT_DIR"; exit 1; }
-	$(PY) train.py experiment=uraft_guided guide=$(URAFT_DIR)/us/checkpoints/best.ckpt \
-		test=false paths.output_dir=$(URAFT_DIR)/guided
-	$(PY) train.py experiment=uraft_chain guide=$(URAFT_DIR)/guided/checkpoints/best.ckpt \
-		test=false paths.output_dir=$(URAFT_DIR)/chain
-	$(PY) eval.py paths.output_dir=$(URAFT_DIR)/eval_chain "ckpt_path=[$(URAFT_DIR)/us/checkpoints/best.ckpt,\
-		$(URAFT_DIR)/guided/checkpoints/best.ckpt,$(URAFT_DIR)/chain/checkpoints/best.ckpt]"
+	@test ! -e $(CHAIN_DIR) || { echo "$(CHAIN_DIR) exists: move it away or set CHAIN_DIR=<new folder>"; exit 1; }
+	$(PY) train.py experiment=uraft_phantom loss=us trainer.max_steps=1200 trainer.val_check_interval=300 \
+		test=false paths.output_dir=$(CHAIN_DIR)/us
+	$(PY) train.py experiment=uraft_guided guide=$(CHAIN_DIR)/us/checkpoints/best.ckpt \
+		test=false paths.output_dir=$(CHAIN_DIR)/guided
+	$(PY) train.py experiment=uraft_chain guide=$(CHAIN_DIR)/guided/checkpoints/best.ckpt \
+		test=false paths.output_dir=$(CHAIN_DIR)/chain
+	$(PY) eval.py paths.output_dir=$(CHAIN_DIR)/eval "ckpt_path=[$(CHAIN_DIR)/us/checkpoints/best.ckpt,\
+		$(CHAIN_DIR)/guided/checkpoints/best.ckpt,$(CHAIN_DIR)/chain/checkpoints/best.ckpt]"
 	$(PY) -c "from usflow.registration import export_weights as e; \
-		print('weights:', e('$(URAFT_DIR)/chain/checkpoints/best.ckpt', '$(URAFT_DIR)/uraft_dis_vr_chain.pt'))"
+		print('weights:', e('$(CHAIN_DIR)/chain/checkpoints/best.ckpt', '$(CHAIN_DIR)/uraft_dis_vr_chain.pt'))"
 
 clean-venv:
 	rm -rf $(VENV)

@@ -215,7 +215,7 @@ def test_pretrain_on_textures_then_finetune_from_its_checkpoint(tiny_dataset, tm
 
 
 def test_guided_stages_of_make_uraft_chain(tiny_dataset, tmp_path):
-    """`make uraft` then `make uraft-chain`: U-RAFT from scratch, experiment=uraft_guided from it (a pipeline),
+    """`make uraft-chain`: U-RAFT from scratch, experiment=uraft_guided from it (a pipeline),
     then experiment=uraft_chain guided by that pipeline."""
     import numpy as np
 
