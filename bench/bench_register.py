@@ -1,10 +1,12 @@
 """Time per 256×256 pair of registrars, at a stated thread count, with DIS timed in the same run as the yardstick.
 
     .venv/bin/python bench/bench_register.py CHECKPOINT_OR_WEIGHTS ... [--threads 2] [--repeats 20] [--size 256]
+        [--iters K ...]
 
 Each registrar (the given checkpoints or weights files, e.g. U-RAFT alone, and the tuned DIS, ``dis_by_epe`` of
 configs/eval.yaml) registers the same pair ``--repeats`` times after one warm-up; the median and the fastest
 time are printed with the ratio to DIS's median. The machines are shared: run it alone, and compare ratios.
+``--iters``: each network (a RAFT registrar) also at these update-iteration counts (the trained count otherwise).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import numpy as np
 import torch
 
 from usflow.baselines import DISRegistrar
+from usflow.models.raft import RAFTRegistrar
 from usflow.registration import load_registrar
 from usflow.sim import PhantomConfig, PhantomScene
 
@@ -49,6 +52,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--repeats", type=int, default=20)
     parser.add_argument("--size", type=int, default=256)
+    parser.add_argument("--iters", nargs="*", type=int, default=[], metavar="K", help="networks also at K iterations")
     args = parser.parse_args()
     missing = [c for c in args.checkpoints if not Path(c).is_file()]
     if missing:
@@ -57,7 +61,10 @@ def main() -> None:
     cv2.setNumThreads(args.threads)
     deformed, reference = pair(args.size)
     registrars = {"dis_by_epe": DISRegistrar(**TUNED_DIS)}
-    registrars.update({Path(c).name if Path(c).suffix != ".ckpt" else str(Path(c)): load_registrar(c).eval() for c in args.checkpoints})
+    for path in args.checkpoints:
+        name, net = Path(path).name if Path(path).suffix != ".ckpt" else str(Path(path)), load_registrar(path).eval()
+        registrars[name] = net
+        registrars.update({f"{name} ({k} iterations)": net.with_iterations(k) for k in args.iters if isinstance(net, RAFTRegistrar)})
     medians = {}
     print(f"{args.size}x{args.size} pair, {args.threads} thread(s), {args.repeats} repeats")
     for name, registrar in registrars.items():

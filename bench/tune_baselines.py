@@ -3,13 +3,14 @@ error (ground truth) and by the unsupervised selection criterion (usflow.eval.cr
 allows); each family's setting chosen by either is then measured on the test pair sets beside its default.
 
     .venv/bin/python bench/tune_baselines.py [--methods [dis farneback demons classical_chain]]
-        [--checkpoint A.ckpt ...] [--out DIR] [--validation-only]
+        [--checkpoint A.ckpt ...] [--iters K ...] [--out DIR] [--validation-only]
         [hydra overrides of eval.py's config, e.g. data.root=DIR]
 
 Families: Farneback, DIS, Demons and ``classical_chain`` (a Pipeline: DIS → DIS at full resolution →
 variational refinement, configs/model/classical_chain.yaml). Validation pairs: the val split's 2 N → 6, 10
 and 14 N pairs, the pairs every U-RAFT choice in docs/registration.md was made on; ``--checkpoint`` scores
-trained registrars (networks or pipelines) on the same pairs (and on the test sets). Writes, under ``--out`` (default
+trained registrars (networks or pipelines) on the same pairs (and on the test sets); ``--iters``: each network among
+them (a RAFT registrar) also at these update-iteration counts, rows of their own. Writes, under ``--out`` (default
 outputs/tune_baselines, never overwritten): validation.md (each family's two choices and the Spearman
 correlation of criterion and −EPE over its settings, then every setting, best EPE first), test.md /
 test.csv (eval.py's columns, with the per-location spread of EPE), chosen_settings.yaml (family →
@@ -49,6 +50,7 @@ from usflow.eval.criteria import LAMBDA_FB, LAMBDA_FOLD, score_registrar  # noqa
 from usflow.eval.metrics import registration_metrics  # noqa: E402
 from usflow.eval.statistics import nan_mean  # noqa: E402
 from usflow.eval.tables import summarise, write_tables  # noqa: E402
+from usflow.models.raft import RAFTRegistrar  # noqa: E402
 from usflow.pipeline import Pipeline  # noqa: E402
 from usflow.registration import CLASSICAL, load_registrar, registrar_record  # noqa: E402
 
@@ -282,6 +284,7 @@ def main() -> None:
                         help="validation pairs: 2 N against each of these forces")
     parser.add_argument("--grid", nargs="*", default=[], metavar="FAMILY.ARG=V1,V2",
                         help="replace one argument's values in a family's grid, e.g. demons.iterations=200,500")
+    parser.add_argument("--iters", nargs="*", type=int, default=[], metavar="K", help="checkpoints' networks also at K iterations")
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--validation-only", action="store_true", help="stop after the validation outputs (no test sets)")
     parser.add_argument("overrides", nargs="*", help="hydra overrides of eval.py's config (data.root=DIR, ...)")
@@ -328,8 +331,10 @@ def main() -> None:
     for path in args.checkpoint:
         name = checkpoint_name(path)
         net = load_registrar(path)
-        scores = [(name, validate(net, val))]
-        chosen[name] = (name, net)
+        variants = {name: net}
+        variants.update({f"{name} ({k} iterations)": net.with_iterations(k) for k in args.iters if isinstance(net, RAFTRegistrar)})
+        scores = [(variant, validate(v, val)) for variant, v in variants.items()]
+        chosen.update({variant: (variant, v) for variant, v in variants.items()})
         points[name] = [summary(v) for _, v in scores]
         tables.append(f"### {name}\n\n" + validation_table(scores))
 

@@ -80,9 +80,10 @@ def test_checkpoints_are_scored_beside_the_families(tune, tiny_dataset, tmp_path
     test = (out / "test.md").read_text()
     assert "| net | pairs_2N_10N |" in test and "dis" not in test
     only = tmp_path / "validation_only"
-    tune("--methods", "--val-forces", "6", "--checkpoint", net, "--validation-only", "--out", str(only),
+    tune("--methods", "--val-forces", "6", "--checkpoint", net, "--iters", "2", "--validation-only", "--out", str(only),
          f"data.root={tiny_dataset}", TINY_PAIRS)
-    assert "### net" in (only / "validation.md").read_text() and not (only / "test.md").exists()
+    validation = (only / "validation.md").read_text()
+    assert "### net" in validation and "| net (2 iterations) |" in validation and not (only / "test.md").exists()
     other = tmp_path / "other"
     other.mkdir()
     twin = save_registrar(RAFTRegistrar(num_iters=1), other / "net.pt")

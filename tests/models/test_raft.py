@@ -23,6 +23,18 @@ def test_odd_sizes_are_padded_and_cropped_back():
     assert len(flows) == 2 and flows[-1].shape == (1, 2, 61, 75) and torch.isfinite(flows[-1]).all()
 
 
+def test_fewer_iterations_share_the_weights_and_stop_early():
+    torch.manual_seed(0)
+    net = RAFTRegistrar(num_iters=4).eval()
+    two = net.with_iterations(2)
+    assert two.raft is net.raft and net.num_iters == 4 and two.config == {**net.config, "num_iters": 2}
+    pair = torch.rand(1, 1, 64, 64), torch.rand(1, 1, 64, 64)
+    with torch.no_grad():
+        torch.testing.assert_close(two(*pair), net.iterations(*pair)[1])
+    with pytest.raises(ValueError, match="num_iters"):
+        net.with_iterations(0)
+
+
 def _shifted_pair():
     """A smooth random 128 px image and its copy shifted by (4, −3) px: ``(reference, deformed, flow)``."""
     torch.manual_seed(0)

@@ -14,6 +14,7 @@ classical methods, smoothing or other networks are :class:`usflow.pipeline.Pipel
 
 from __future__ import annotations
 
+import copy
 import re
 from pathlib import Path
 
@@ -53,6 +54,14 @@ class RAFTRegistrar(Registrar):
         torch.set_flush_denormal(True)
         if pretrained:
             load_raft_weights(self.raft, pretrained, variant)
+
+    def with_iterations(self, num_iters: int) -> "RAFTRegistrar":
+        """The same network (weights shared, not copied) running ``num_iters`` update iterations."""
+        if num_iters < 1:
+            raise ValueError(f"num_iters: expected >= 1, got {num_iters}")
+        other = copy.copy(self)
+        other.num_iters, other.config = num_iters, {**self.config, "num_iters": num_iters}
+        return other
 
     def forward(self, deformed: torch.Tensor, reference: torch.Tensor, flow_init: torch.Tensor | None = None) -> torch.Tensor:
         """The last iteration's flow ``(B, 2, H, W)``."""
