@@ -38,7 +38,7 @@ uraft: $(STAMP)
 	$(PY) train.py model=uraft loss=us test=false paths.output_dir=$(URAFT_DIR)
 	$(PY) eval.py paths.output_dir=$(URAFT_DIR)/eval ckpt_path=$(URAFT_DIR)/finetuning/checkpoints/best.ckpt
 	$(PY) -c "from usflow.registration import export_weights as e; \
-		print('weights:', e('$(URAFT_DIR)/finetuning/checkpoints/best.ckpt', '$(URAFT_DIR)/uraft.pt'))"
+		print('weights:', e('$(URAFT_DIR)/finetuning/checkpoints/best.ckpt', '$(URAFT_DIR)/uraft.pt', name='uraft'))"
 
 # The pipeline uraft+dis+vr (~35 min on 2 CPU cores): a network trained unsupervised from scratch (loss us, 1200
 # steps), a copy fine-tuned to correct DIS started from the network's smoothed flow (experiment=uraft_guided),

@@ -174,6 +174,10 @@ def test_train_uraft_then_eval_and_register_from_its_checkpoint(tiny_dataset, tm
     np.testing.assert_array_equal(slim, flow)
     with pytest.raises(FileExistsError, match="exists"):
         export_weights(ckpt, weights)
+    from usflow.registration import read_checkpoint
+
+    assert read_checkpoint(weights)["hyper_parameters"]["name"] == "uraft_fa_cyclic"
+    assert read_checkpoint(export_weights(ckpt, tmp_path / "named.pt", name="uraft"))["hyper_parameters"]["name"] == "uraft"
 
 
 def test_distillation_experiment_trains_with_all_its_terms(tiny_dataset, tmp_path):

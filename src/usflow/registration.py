@@ -122,9 +122,10 @@ def _read_checkpoint(path: Path, mtime_ns: int | None) -> dict:
     return ckpt
 
 
-def export_weights(checkpoint: str | Path, out_path: str | Path) -> Path:
+def export_weights(checkpoint: str | Path, out_path: str | Path, name: str | None = None) -> Path:
     """Write the network of a training checkpoint alone (no optimiser state): a file
-    :func:`register` and :func:`load_registrar` read like the checkpoint. Refuses to overwrite."""
+    :func:`register` and :func:`load_registrar` read like the checkpoint, named ``name`` in tables (default: the
+    run's name). Refuses to overwrite."""
     out_path = Path(out_path)
     if out_path.exists():
         raise FileExistsError(f"out_path={out_path}: exists; choose a new file name")
@@ -132,7 +133,7 @@ def export_weights(checkpoint: str | Path, out_path: str | Path) -> Path:
     slim = {
         "registrar": ckpt["registrar"],
         "state_dict": {k: v for k, v in ckpt["state_dict"].items() if k.startswith("net.")},
-        "hyper_parameters": {"name": ckpt.get("hyper_parameters", {}).get("name", out_path.stem)},
+        "hyper_parameters": {"name": name or ckpt.get("hyper_parameters", {}).get("name", out_path.stem)},
         **({"simulator_version": ckpt["simulator_version"]} if "simulator_version" in ckpt else {}),
     }
     out_path.parent.mkdir(parents=True, exist_ok=True)
