@@ -20,7 +20,7 @@ install: $(STAMP)
 
 demo: $(STAMP)
 	$(PY) train.py experiment=demo
-	$(PY) eval.py ckpt_path=weights/uraft_dis_vr_chain.pt
+	$(PY) eval.py "ckpt_path=[weights/uraft.pt,weights/uraft_dis_vr_chain.pt]"
 
 test: $(STAMP)
 	$(PY) -m pytest -q

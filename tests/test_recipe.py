@@ -24,14 +24,17 @@ def test_model_uraft_without_an_experiment_runs_the_uraft_recipe():
 
 def test_the_loss_and_other_settings_reach_the_fine_tuning_and_only_the_seed_and_data_reach_pretraining(tmp_path):
     user = ["model=uraft", "loss=cyclic", "seed=3", "data.root=/my/data", "trainer.max_steps=7", "paths.output_dir=x"]
-    pretraining, finetuning = stage_configs(CONFIGS, URAFT, user, tmp_path)
+    pretraining, fluid, finetuning = stage_configs(CONFIGS, URAFT, user, tmp_path)
     assert pretraining.data._target_.endswith("TextureMotionDataModule") and pretraining.loss._target_.endswith("SupervisedFlowLoss")
     assert pretraining.seed == 3 and pretraining.data.root == "/my/data" and pretraining.trainer.max_steps == 1800
     assert pretraining.paths.output_dir == str(tmp_path / "pretraining") and not pretraining.test
     assert finetuning.loss.kind == "cyclic" and finetuning.loss.teacher_weight > 0 and finetuning.data.teacher is not None
     assert finetuning.trainer.max_steps == 7 and finetuning.seed == 3 and finetuning.model.optimizer.lr == 1.0e-4
-    assert finetuning.model.net.pretrained == str(tmp_path / "pretraining" / "checkpoints" / "last.ckpt")
-    assert [round(m) for m in estimate_minutes(URAFT, [pretraining, finetuning])] == [52, 3]
+    assert fluid.data.fluid_probability == 0.4 and fluid.seed == 3 and fluid.trainer.max_steps == 1200
+    assert fluid.model.net.pretrained == str(tmp_path / "pretraining" / "checkpoints" / "last.ckpt")
+    assert finetuning.model.net.pretrained == str(tmp_path / "pretraining_fluid" / "checkpoints" / "last.ckpt")
+    assert finetuning.data.train_swap == 0.5 and pretraining.model.net.pretrained is None
+    assert [round(m) for m in estimate_minutes(URAFT, [pretraining, fluid, finetuning])] == [52, 35, 3]
 
 
 def _fake_checkpoint(cfg, step):

@@ -1,0 +1,68 @@
+"""The shipped network alone, ``weights/uraft.pt``, on real clinical frames: does it read motion, or a template?
+
+On every crop of ``tests/fixtures/real_frames.npz`` (a copy of the shared clinical crops; never used for training
+or for any choice): two identical copies and two copies with independent noise (σ = 2 grey levels) must give mean
+|u| ≤ 0.1 px; a known (+2, −1) px shift and a smooth warp of up to 4 px must be recovered within 0.5 px
+(:func:`usflow.eval.known_motion.known_motion_checks`). The registrar receives two tensors and is never told that
+they are equal: with independent noise they are not.
+
+The checks the shipped file does not pass yet are strict expected failures that name its numbers
+(docs/registration.md, "The shipped network"): they fail the suite as soon as they start passing, so the record
+cannot go stale.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from usflow.eval.known_motion import known_motion_checks
+from usflow.models.raft import RAFTRegistrar
+from usflow.registration import load_registrar
+
+ROOT = Path(__file__).resolve().parents[1]
+WEIGHTS = ROOT / "weights" / "uraft.pt"
+REAL_FRAMES = Path(__file__).parent / "fixtures" / "real_frames.npz"
+LIMITS = {"identical_px": 0.1, "noisy_copies_px": 0.1, "shift_error_px": 0.5, "warp_error_px": 0.5}
+GROUPS = {"zero motion": ("identical_px", "noisy_copies_px"), "known motion": ("shift_error_px", "warp_error_px")}
+# measured on weights/uraft.pt (sha256 50add0ef…), px
+NOT_YET = {
+    ("aloka_pelvis", "zero motion"): "identical 0.497, noisy copies 0.648",
+    ("aloka_pelvis", "known motion"): "shift 1.365, warp 1.215",
+    ("ge_lymph", "known motion"): "shift 0.924, warp 0.542",
+    ("ge_lymph_left", "known motion"): "shift 0.697, warp 0.708",
+}
+
+with np.load(REAL_FRAMES) as _data:
+    FRAMES = {name: _data[name] for name in _data.files}
+
+
+@pytest.fixture(scope="module")
+def checks():
+    net = load_registrar(WEIGHTS)
+    assert isinstance(net, RAFTRegistrar)  # the network alone: no pipeline, no classical stage
+    return {name: known_motion_checks(net, frame) for name, frame in FRAMES.items()}
+
+
+def _cases():
+    for name in sorted(FRAMES):
+        for group in GROUPS:
+            known = NOT_YET.get((name, group))
+            marks = [pytest.mark.xfail(strict=True, reason=f"weights/uraft.pt: {known}")] if known else []
+            yield pytest.param(name, group, marks=marks, id=f"{name}-{group.replace(' ', '_')}")
+
+
+@pytest.mark.parametrize("name, group", list(_cases()))
+def test_the_shipped_network_answers_known_motions_on_real_frames(checks, name, group):
+    results = checks[name]
+    failed = {k: round(results[k], 3) for k in GROUPS[group] if results[k] > LIMITS[k]}
+    assert not failed, f"{name}: above {LIMITS}: {failed}"
+
+
+def test_the_fixture_is_the_shared_clinical_crops():
+    shared = ROOT.parent / "shared" / "data" / "real_frames.npz"
+    if not shared.is_file():
+        pytest.skip(f"{shared}: not on this machine (the copy in tests/fixtures is used)")
+    with np.load(shared) as data:
+        assert sorted(data.files) == sorted(FRAMES)
+        assert all(np.array_equal(data[k], FRAMES[k]) for k in FRAMES)
