@@ -48,8 +48,7 @@ def random_ultrasound_texture(size: int, rng: np.random.Generator, *, fluid_prob
     """One generated B-mode-like image ``(size, size)`` float32 in [0, 1] (module docstring)."""
     if size < 16:
         raise ValueError(f"size: expected at least 16 px, got {size}")
-    if not 0.0 <= fluid_probability <= 1.0:
-        raise ValueError(f"fluid_probability: expected a probability in [0, 1], got {fluid_probability}")
+    _check_fluid_probability(fluid_probability)
     amplitude = _echogenicity(size, rng)
     if fluid_probability > 0 and rng.uniform() < fluid_probability:  # no draw at 0: earlier textures unchanged
         amplitude = amplitude * _fluid_region(size, rng)
@@ -88,6 +87,11 @@ def _echogenicity(size: int, rng: np.random.Generator) -> np.ndarray:
         if rng.uniform() < 0.5:
             amplitude = np.where(across & (ys > centre + 1.5), amplitude * rng.uniform(0.05, 0.4), amplitude)
     return amplitude
+
+
+def _check_fluid_probability(fluid_probability: float) -> None:
+    if not 0.0 <= fluid_probability <= 1.0:
+        raise ValueError(f"fluid_probability: expected a probability in [0, 1], got {fluid_probability}")
 
 
 def _fluid_region(size: int, rng: np.random.Generator) -> np.ndarray:
@@ -139,8 +143,7 @@ class TextureMotionDataset(Dataset):
             raise ValueError(f"size, margin: expected >= 16 and >= 0 px, got {size}, {margin}")
         if jitter < 0:
             raise ValueError(f"jitter: expected >= 0, got {jitter}")
-        if not 0.0 <= fluid_probability <= 1.0:
-            raise ValueError(f"fluid_probability: expected a probability in [0, 1], got {fluid_probability}")
+        _check_fluid_probability(fluid_probability)
         self.length, self.size, self.margin, self.motion, self.jitter, self.seed = length, size, margin, motion, jitter, seed
         self.fluid_probability = fluid_probability
 
