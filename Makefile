@@ -28,7 +28,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) bench/bench_sim.py
 
-# U-RAFT, the network alone, by its recipe (configs/recipes/uraft.yaml, docs/registration.md; ~90 min on 2 CPU
+# U-RAFT, the network alone, by its recipe (configs/recipes/uraft.yaml, docs/registration.md; ~2 h on 2 CPU
 # cores): pre-training on generated textures, then fine-tuning on the phantom without ground truth (loss us,
 # distillation of DIS, known-motion pairs); its table and its weights file. Rerunning after an interruption
 # continues where it stopped; a finished URAFT_DIR (its uraft.pt) is never written into.
