@@ -20,7 +20,8 @@ def main(cfg: DictConfig):
     recipe = recipe_name(cfg, runtime.runtime.choices)
     if recipe:
         configs = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
-        stages = load_recipe(os.path.join(configs, "recipes", f"{recipe}.yaml"))
+        path = recipe if recipe.endswith(".yaml") else os.path.join(configs, "recipes", f"{recipe}.yaml")
+        stages = load_recipe(path)
         metrics = run_recipe(recipe, stages, configs, list(runtime.overrides.task), cfg.paths.output_dir, train)
     else:
         metrics = train(cfg)

@@ -19,6 +19,6 @@ train: true        # fit (skipped, with a log line, for models without trainable
 test: true         # test on the test split's pair sets; writes results.md / results.csv and figures
 ckpt_path: null    # resume training from this checkpoint
 recipe: auto       # auto: model=uraft without an experiment runs configs/recipes/uraft.yaml (pre-training, then
-                   # fine-tuning); a name: configs/recipes/<name>.yaml; null: this one job
+                   # fine-tuning); a name: configs/recipes/<name>.yaml; a path to a .yaml recipe; null: this one job
 seed: 12345
 optimized_metric: val/ssim   # returned to Hydra sweepers

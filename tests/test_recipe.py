@@ -1,5 +1,8 @@
 """Recipes: a model trained in stages (usflow.cli.recipe), e.g. `python train.py model=uraft loss=cyclic`."""
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -75,3 +78,25 @@ def test_bad_recipe_files_are_refused_in_one_line(tmp_path):
     (tmp_path / "bad.yaml").write_text("stages:\n  - name: x\n")
     with pytest.raises(ValueError, match="seconds_per_step"):
         load_recipe(tmp_path / "bad.yaml")
+
+
+def test_a_sweep_runs_every_jobs_stages_in_its_own_folder(tiny_dataset, tmp_path):
+    """`python train.py -m recipe=... seed=1,2`: each job composes and runs its stages (Hydra re-initialised inside)."""
+    tiny = "test=false, trainer.max_steps=2, trainer.val_check_interval=2, data.batch_size=2, data.train_crop=48, logger=csv"
+    recipe = tmp_path / "tiny.yaml"
+    recipe.write_text(
+        "stages:\n"
+        f"  - {{name: a, seconds_per_step: 1, overrides: [experiment=uraft_pretrain, data.train_length=4, model.net.num_iters=2, {tiny}]}}\n"
+        f"  - {{name: b, seconds_per_step: 1, overrides: [experiment=uraft_finetune, {tiny}]}}\n"
+    )
+    sweep = tmp_path / "sweep"
+    subprocess.run(
+        [sys.executable, str(ROOT / "train.py"), "-m", f"recipe={recipe}", "seed=1,2", f"data.root={tiny_dataset}",
+         f"hydra.sweep.dir={sweep}"],
+        check=True, capture_output=True, env={**os.environ, "OMP_NUM_THREADS": "1"}, cwd=tmp_path,
+    )
+    for job, seed in (("0", 1), ("1", 2)):
+        for stage in ("a", "b"):
+            assert (sweep / job / stage / "checkpoints" / "last.ckpt").is_file()
+        config = (sweep / job / "b" / "config.yaml").read_text()
+        assert f"seed: {seed}" in config and str(sweep / job / "a" / "checkpoints" / "last.ckpt") in config
