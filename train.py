@@ -13,15 +13,14 @@ os.environ.setdefault("USFLOW_ROOT", os.path.dirname(os.path.abspath(__file__)))
 def main(cfg: DictConfig):
     from hydra.core.hydra_config import HydraConfig
 
-    from usflow.cli.recipe import load_recipe, recipe_name, run_recipe
+    from usflow.cli.recipe import load_recipe, recipe_file, recipe_name, run_recipe
     from usflow.cli.train import train
 
     runtime = HydraConfig.get()
     recipe = recipe_name(cfg, runtime.runtime.choices)
     if recipe:
         configs = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
-        path = recipe if recipe.endswith(".yaml") else os.path.join(configs, "recipes", f"{recipe}.yaml")
-        stages = load_recipe(path)
+        stages = load_recipe(recipe_file(recipe, configs))
         metrics = run_recipe(recipe, stages, configs, list(runtime.overrides.task), cfg.paths.output_dir, train)
     else:
         metrics = train(cfg)

@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from usflow.baselines import DISRegistrar
-from usflow.models.raft import RAFTRegistrar
+from usflow.models.raft import iteration_variants
 from usflow.registration import load_registrar
 from usflow.sim import PhantomConfig, PhantomScene
 
@@ -62,9 +62,8 @@ def main() -> None:
     deformed, reference = pair(args.size)
     registrars = {"dis_by_epe": DISRegistrar(**TUNED_DIS)}
     for path in args.checkpoints:
-        name, net = Path(path).name if Path(path).suffix != ".ckpt" else str(Path(path)), load_registrar(path).eval()
-        registrars[name] = net
-        registrars.update({f"{name} ({k} iterations)": net.with_iterations(k) for k in args.iters if isinstance(net, RAFTRegistrar)})
+        name = Path(path).name if Path(path).suffix != ".ckpt" else str(Path(path))
+        registrars.update(iteration_variants(name, load_registrar(path).eval(), args.iters))
     medians = {}
     print(f"{args.size}x{args.size} pair, {args.threads} thread(s), {args.repeats} repeats")
     for name, registrar in registrars.items():

@@ -50,7 +50,7 @@ from usflow.eval.criteria import LAMBDA_FB, LAMBDA_FOLD, score_registrar  # noqa
 from usflow.eval.metrics import registration_metrics  # noqa: E402
 from usflow.eval.statistics import nan_mean  # noqa: E402
 from usflow.eval.tables import summarise, write_tables  # noqa: E402
-from usflow.models.raft import RAFTRegistrar  # noqa: E402
+from usflow.models.raft import iteration_variants  # noqa: E402
 from usflow.pipeline import Pipeline  # noqa: E402
 from usflow.registration import CLASSICAL, load_registrar, registrar_record  # noqa: E402
 
@@ -330,9 +330,7 @@ def main() -> None:
     tables = [tuning_section(t) for t in tunings]
     for path in args.checkpoint:
         name = checkpoint_name(path)
-        net = load_registrar(path)
-        variants = {name: net}
-        variants.update({f"{name} ({k} iterations)": net.with_iterations(k) for k in args.iters if isinstance(net, RAFTRegistrar)})
+        variants = iteration_variants(name, load_registrar(path), args.iters)
         scores = [(variant, validate(v, val)) for variant, v in variants.items()]
         chosen.update({variant: (variant, v) for variant, v in variants.items()})
         points[name] = [summary(v) for _, v in scores]

@@ -39,6 +39,11 @@ class Stage:
     hands_on: str = "model.net.pretrained"
 
 
+def recipe_file(name: str, config_dir: str | Path) -> Path:
+    """A recipe given by name (``<config_dir>/recipes/<name>.yaml``) or as a path to a ``.yaml`` file."""
+    return Path(name) if name.endswith(".yaml") else Path(config_dir) / "recipes" / f"{name}.yaml"
+
+
 def load_recipe(path: str | Path) -> list[Stage]:
     """The stages of a recipe file; one line naming the file and the problem otherwise."""
     path = Path(path)
@@ -96,12 +101,12 @@ def run_recipe(name: str, stages: list[Stage], config_dir: str | Path, user_over
     train.yaml; the last stage run's metrics. Prints the plan and its time estimate first."""
     configs = stage_configs(config_dir, stages, user_overrides, output_dir)
     minutes = estimate_minutes(stages, configs)
+    states = [stage_state(cfg) for cfg in configs]  # a stage's state depends only on its own folder
     print(f"recipe {name}: {len(stages)} stages, about {sum(minutes):.0f} min on 2 CPU threads (measured here; a GPU: bench/gpu_uraft.py)")
-    for stage, cfg, m in zip(stages, configs, minutes):
-        print(f"  {stage.name}: {cfg.trainer.max_steps} steps, ~{m:.0f} min -> {cfg.paths.output_dir} ({stage_state(cfg)})")
+    for stage, cfg, m, state in zip(stages, configs, minutes, states):
+        print(f"  {stage.name}: {cfg.trainer.max_steps} steps, ~{m:.0f} min -> {cfg.paths.output_dir} ({state})")
     metrics: dict[str, float] = {}
-    for stage, cfg in zip(stages, configs):
-        state = stage_state(cfg)
+    for stage, cfg, state in zip(stages, configs, states):
         if state == "done":
             log.info("recipe %s: stage %s already finished in %s, skipped", name, stage.name, cfg.paths.output_dir)
             continue

@@ -120,6 +120,15 @@ class RAFTRegistrar(Registrar):
         return flows
 
 
+def iteration_variants(name: str, net: torch.nn.Module, counts: list[int]) -> dict[str, torch.nn.Module]:
+    """``{name: net}``, and when ``net`` is a :class:`RAFTRegistrar` the same network at each of ``counts`` update
+    iterations, named ``"<name> (<k> iterations)"`` (for benchmarks that compare iteration counts)."""
+    variants = {name: net}
+    if isinstance(net, RAFTRegistrar):
+        variants.update({f"{name} ({k} iterations)": net.with_iterations(k) for k in counts})
+    return variants
+
+
 # RAFT's parameters in a usflow checkpoint: RegistrationTask.net.raft, or a pipeline's stage k (net.stages.<k>.raft)
 CHECKPOINT_RAFT = re.compile(r"^net\.(?:stages\.(\d+)\.)?raft\.")
 
