@@ -150,13 +150,13 @@ def test_register_uses_the_trained_iteration_count(pair, tmp_path):
     import torch
 
     from usflow.models.raft import RAFTRegistrar
-    from usflow.registration import _registrar
+    from usflow.registration import registrar_for
 
     from .conftest import save_registrar
 
     torch.manual_seed(0)
     path = save_registrar(RAFTRegistrar(num_iters=3), tmp_path / "net.pt")
-    assert _registrar("uraft", path, None).num_iters == 3
-    assert _registrar("uraft", path, 7).num_iters == 7
+    assert registrar_for("uraft", path, None).num_iters == 3
+    assert registrar_for("uraft", path, 7).num_iters == 7
     ref, deformed, _ = pair
     np.testing.assert_array_equal(register(ref, deformed, checkpoint=path), register(ref, deformed, checkpoint=path, num_iters=3))

@@ -1,11 +1,13 @@
 """usflow: ultrasound registration research — U-RAFT, classical baselines and pipelines, the phantom
 simulator, the dataset format and robot scanning control (synthesis and segmentation are planned).
 
-Public API (short on purpose): registration (:func:`register`) and the flow convention (:mod:`usflow.flow`).
+Public API (short on purpose): registration (:func:`register`, and of a video to one frame
+:func:`register_sequence` / :class:`StreamingRegistrar`) and the flow convention (:mod:`usflow.flow`).
 """
 
 from usflow.flow import compose, flow_to_color, jacobian_determinant, relative_flow, warp
 from usflow.registration import register, register_batch
+from usflow.streaming import StreamingRegistrar, register_sequence
 
-__all__ = ["register", "register_batch", "warp", "compose", "relative_flow", "jacobian_determinant", "flow_to_color"]
+__all__ = ["register", "register_batch", "register_sequence", "StreamingRegistrar", "warp", "compose", "relative_flow", "jacobian_determinant", "flow_to_color"]
 __version__ = "0.1.0"

@@ -62,8 +62,8 @@ def register_batch(
     batch_size: int = 8,
 ) -> np.ndarray:
     """Many pairs at once: ``(N, H, W)`` arrays → ``(N, H, W, 2)`` flows (``flow_init`` ``(N, H, W, 2)``)."""
-    ref = _as_unit_float(references, "references")
-    dfm = _as_unit_float(deformeds, "deformeds")
+    ref = as_unit_float(references, "references")
+    dfm = as_unit_float(deformeds, "deformeds")
     if ref.shape != dfm.shape:
         raise ValueError(f"register: reference and deformed shapes differ: {ref.shape[1:]} vs {dfm.shape[1:]}")
     if min(ref.shape[1:]) < 16:
@@ -75,7 +75,7 @@ def register_batch(
             raise ValueError(f"flow_init: expected shape {(*ref.shape, 2)}, got {init.shape}")
         if method == "identity":
             raise ValueError("flow_init: method='identity' takes no warm start")
-    net = _registrar(method, checkpoint, num_iters)
+    net = registrar_for(method, checkpoint, num_iters)
     out = []
     with torch.no_grad():
         for start in range(0, len(ref), batch_size):
@@ -87,7 +87,8 @@ def register_batch(
     return np.concatenate(out).astype(np.float32)
 
 
-def _registrar(method: str, checkpoint: str | None, num_iters: int | None) -> Registrar:
+def registrar_for(method: str, checkpoint: str | None = None, num_iters: int | None = None) -> Registrar:
+    """The registrar that :func:`register` runs for ``method`` (arguments as there), built once per call."""
     if method in CLASSICAL:
         if checkpoint is not None:
             raise ValueError(f"checkpoint: method={method!r} has no weights; a checkpoint is for 'uraft' or 'pipeline'")
@@ -194,7 +195,7 @@ def load_registrar(checkpoint: str | Path, *, num_iters: int | None = None) -> R
     return net.eval()
 
 
-def _as_unit_float(images, name: str) -> np.ndarray:
+def as_unit_float(images, name: str) -> np.ndarray:
     """``(N, H, W)`` uint8 or float [0, 1] → float32 [0, 1]; clear errors for anything else."""
     arr = np.asarray(images)
     if arr.ndim != 3:

@@ -96,3 +96,65 @@ def test_write_sequence_never_overwrites(tiny_dataset):
 def test_unknown_split_is_named(tiny_dataset):
     with pytest.raises(DatasetFormatError, match="no split 'holdout'"):
         read_dataset(tiny_dataset).split("holdout")
+
+
+def test_needle_tip_outside_the_image_names_the_file(tiny_dataset):
+    (_first_seq(tiny_dataset) / "needle.csv").write_text("frame,tip_x,tip_y\n1,10,20\n2,70.5,20\n")
+    with pytest.raises(DatasetFormatError, match=r"seq_00/needle\.csv: line 3: tip \(70\.5, 20\) is outside the 64x64 image"):
+        read_dataset(tiny_dataset)
+
+
+def test_needle_csv_naming_a_frame_meta_lacks(tiny_dataset):
+    (_first_seq(tiny_dataset) / "needle.csv").write_text("frame,tip_x,tip_y\n17,10,20\n")
+    with pytest.raises(DatasetFormatError, match=r"needle\.csv: line 2: frame 17 is not in meta\.csv"):
+        read_dataset(tiny_dataset)
+
+
+def _force_free_dataset(root, kind="needle"):
+    info = json.loads((root / "dataset.json").read_text())
+    (root / "dataset.json").write_text(json.dumps({**info, "kind": kind}))
+    return root
+
+
+def test_force_free_kind_reads_without_forces_and_refuses_force_indexing(tiny_dataset):
+    from usflow.data.datasets import ForcePairDataset, PairSpec
+
+    root = _force_free_dataset(tiny_dataset)
+    _rewrite_meta(root, ["frame", "time_s"], [[i, 0.1 * i] for i in range(6)])
+    ds = read_dataset(root)
+    seq = ds.split("train")[0]
+    assert ds.info.kind == "needle" and not ds.info.has_forces and seq.force_n is None
+    np.testing.assert_allclose(seq.time_s, 0.1 * np.arange(6))
+    with pytest.raises(DatasetFormatError, match=r"seq_00/meta\.csv: has no force_n \(a force-free sequence kind\)"):
+        ForcePairDataset(ds.split("train"), PairSpec())
+
+
+def test_force_free_kind_needs_time(tiny_dataset):
+    root = _force_free_dataset(tiny_dataset, "respiratory")
+    _rewrite_meta(root, ["frame", "force_n"], [[i, 2.0] for i in range(6)])
+    with pytest.raises(DatasetFormatError, match=r"seq_00/meta\.csv: missing column\(s\) time_s"):
+        read_dataset(root)
+
+
+def test_unknown_kind_is_refused(tiny_dataset):
+    root = _force_free_dataset(tiny_dataset, "cardiac")
+    with pytest.raises(DatasetFormatError, match=r"dataset\.json: 'kind' must be one of palpation, scanning, respiratory, needle"):
+        read_dataset(root)
+
+
+def test_force_free_sequence_round_trip_with_needle_and_nan_flow(tmp_path):
+    from usflow.data.format import DatasetInfo, write_dataset_info
+
+    root = tmp_path / "needle_ds"
+    write_dataset_info(root, DatasetInfo((32, 32), 0.2, kind="needle"))
+    flow = np.zeros((32, 32, 2), np.float32)
+    flow[5:9, 5:9] = np.nan  # ground truth undefined under the shaft
+    tips = np.array([[3.0, 4.0], [np.nan, np.nan], [6.5, 7.0]])
+    shafts = [np.array([[0.0, 0.0], [3.0, 4.0]]), np.zeros((0, 2)), np.array([[0.0, 0.0], [3.0, 3.5], [6.5, 7.0]])]
+    write_sequence(root / "test" / "ins_0", [np.zeros((32, 32), np.uint8)] * 3, None, time_s=[0.0, 0.1, 0.2],
+                   flows=[flow] * 3, needle_tips=tips, needle_shafts=shafts)
+    seq = read_dataset(root).split("test")[0]
+    np.testing.assert_array_equal(seq.needle_tips, tips)
+    assert [s.shape for s in seq.needle_shafts] == [(2, 2), (0, 2), (3, 2)]
+    np.testing.assert_array_equal(seq.needle_shafts[2], shafts[2])
+    assert np.isnan(seq.load_flow(1)[6, 6]).all() and seq.force_n is None

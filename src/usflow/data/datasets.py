@@ -51,14 +51,15 @@ def _nearest(forces: np.ndarray, target: float, tolerance: float) -> int | None:
 
 def select_pairs(sequence: SequenceInfo, spec: PairSpec) -> list[tuple[int, int]]:
     """Row indices ``(reference, deformed)`` of the pairs ``spec`` picks in one sequence (may be empty)."""
-    ref = _nearest(sequence.force_n, spec.reference_force_n, spec.tolerance_n)
+    forces = sequence.require_forces()
+    ref = _nearest(forces, spec.reference_force_n, spec.tolerance_n)
     if ref is None:
         return []
     target = spec.deformed_force_n
     if isinstance(target, Sequence):
-        rows = np.flatnonzero((sequence.force_n >= target[0]) & (sequence.force_n <= target[1]))
+        rows = np.flatnonzero((forces >= target[0]) & (forces <= target[1]))
         return [(ref, int(d)) for d in rows if d != ref]
-    d = _nearest(sequence.force_n, float(target), spec.tolerance_n)
+    d = _nearest(forces, float(target), spec.tolerance_n)
     return [] if d is None or d == ref else [(ref, d)]
 
 
@@ -217,8 +218,9 @@ class ForceSequenceDataset(Dataset):
         self.length = length
         self.windows: list[tuple[int, np.ndarray]] = []
         for s, seq in enumerate(sequences):
-            rows = np.flatnonzero((seq.force_n >= force_min_n) & (seq.force_n <= force_max_n))
-            rows = rows[np.argsort(seq.force_n[rows], kind="stable")]
+            forces = seq.require_forces()
+            rows = np.flatnonzero((forces >= force_min_n) & (forces <= force_max_n))
+            rows = rows[np.argsort(forces[rows], kind="stable")]
             for start in range(0, len(rows) - length + 1, stride):
                 self.windows.append((s, rows[start : start + length]))
         if not self.windows:
@@ -254,6 +256,8 @@ class SegmentationDataset(Dataset):
         missing = [seq.path for seq in sequences if not seq.has_masks]
         if missing:
             raise ValueError(f"{missing[0]}: segmentation needs masks/ in every sequence")
+        for seq in sequences:
+            seq.require_forces()
         self.sequences = sequences
         self.samples = [(s, i) for s, seq in enumerate(sequences) for i in range(len(seq))]
 

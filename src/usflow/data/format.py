@@ -2,12 +2,13 @@
 
 Layout (documented for users in ``data/README.md``)::
 
-    <root>/dataset.json                      image size, pixel spacing, generator and seed
-    <root>/<split>/<sequence>/meta.csv       frame,force_n[,time_s,probe_x_mm]
+    <root>/dataset.json                      image size, pixel spacing, sequence kind, generator and seed
+    <root>/<split>/<sequence>/meta.csv       frame,force_n[,time_s,probe_x_mm] (force-free kinds: frame,time_s)
     <root>/<split>/<sequence>/frames/000000.png   8-bit grayscale B-mode
     <root>/<split>/<sequence>/masks/000000.png    optional, 0 background / 1 vein / 2 artery
     <root>/<split>/<sequence>/flow/000000.npy     optional, float32 (H, W, 2), frame 0 → this frame
     <root>/<split>/<sequence>/needle.csv          optional, frame,tip_x,tip_y
+    <root>/<split>/<sequence>/shaft.csv           optional, frame,x,y: the needle shaft, entry → tip, per frame
 
 Reading validates everything up front; any problem raises :class:`DatasetFormatError` with one line
 naming the file and what was expected.
@@ -27,6 +28,10 @@ from PIL import Image
 FORMAT_VERSION = 1
 REQUIRED_COLUMNS = ("frame", "force_n")
 OPTIONAL_COLUMNS = ("time_s", "probe_x_mm")
+# Sequence kinds (dataset.json "kind"). Force-indexed kinds need force_n in meta.csv; force-free kinds
+# (video with no probe force) need time_s instead. A dataset without "kind" is force-indexed.
+FORCE_INDEXED_KINDS = ("palpation", "scanning")
+FORCE_FREE_KINDS = ("respiratory", "needle")
 SPLITS = ("train", "val", "test")
 MASK_LABELS = {0: "background", 1: "vein", 2: "artery"}
 
@@ -42,14 +47,23 @@ class DatasetInfo:
     image_size: tuple[int, int]  # (H, W)
     pixel_spacing_mm: float
     generator: dict | None = None  # {"name", "kind", "seed", ...} when synthetic
+    kind: str | None = None  # a FORCE_INDEXED_KINDS or FORCE_FREE_KINDS entry; None: force-indexed
+
+    @property
+    def has_forces(self) -> bool:
+        """Whether the sequences are indexed by probe force (``force_n`` in every meta.csv)."""
+        return self.kind not in FORCE_FREE_KINDS
 
     def to_json(self) -> dict:
-        return {
+        out = {
             "format_version": FORMAT_VERSION,
             "image_size": list(self.image_size),
             "pixel_spacing_mm": self.pixel_spacing_mm,
             "generator": self.generator,
         }
+        if self.kind is not None:
+            out["kind"] = self.kind
+        return out
 
 
 @dataclass(frozen=True)
@@ -59,12 +73,13 @@ class SequenceInfo:
     path: Path
     split: str
     frames: np.ndarray  # (N,) int frame indices, in file order
-    force_n: np.ndarray  # (N,) float newtons
+    force_n: np.ndarray | None  # (N,) float newtons; None for a force-free kind
     time_s: np.ndarray | None = None  # (N,)
     probe_x_mm: np.ndarray | None = None  # (N,)
     has_masks: bool = False
     has_flow: bool = False
     needle_tips: np.ndarray | None = field(default=None, repr=False)  # (N, 2) x, y pixels; NaN where absent
+    needle_shafts: list[np.ndarray] | None = field(default=None, repr=False)  # N arrays (K, 2) x, y px; (0, 2) where absent
 
     @property
     def name(self) -> str:
@@ -90,8 +105,15 @@ class SequenceInfo:
         """Mask ``i`` as uint8 ``(H, W)`` with labels 0/1/2."""
         return np.asarray(Image.open(self.mask_path(i)), dtype=np.uint8)
 
+    def require_forces(self) -> np.ndarray:
+        """``force_n`` ``(N,)``; a one-line error naming the sequence when it has none (a force-free kind)."""
+        if self.force_n is None:
+            raise DatasetFormatError(f"{self.path / 'meta.csv'}: has no force_n (a force-free sequence kind); "
+                                     f"force-indexed data needs a {' or '.join(FORCE_INDEXED_KINDS)} dataset")
+        return self.force_n
+
     def load_flow(self, i: int) -> np.ndarray:
-        """Ground-truth flow from frame 0 to frame ``i``, float32 ``(H, W, 2)``."""
+        """Ground-truth flow from frame 0 to frame ``i``, float32 ``(H, W, 2)``; NaN where it is undefined."""
         return np.load(self.flow_path(i)).astype(np.float32, copy=False)
 
 
@@ -128,21 +150,30 @@ def write_sequence(
     probe_x_mm: list[float] | None = None,
     masks: list[np.ndarray] | None = None,
     flows: list[np.ndarray] | None = None,
+    needle_tips: np.ndarray | None = None,
+    needle_shafts: list[np.ndarray] | None = None,
 ) -> None:
-    """Write one sequence folder. ``images``/``masks``: uint8 ``(H, W)``; ``flows``: ``(H, W, 2)``."""
+    """Write one sequence folder. ``images``/``masks``: uint8 ``(H, W)``; ``flows``: ``(H, W, 2)`` (NaN where
+    undefined); ``force_n``: ``None`` for a force-free kind (then give ``time_s``); ``needle_tips``: ``(N, 2)``
+    x, y px (NaN rows are left out of needle.csv); ``needle_shafts``: N arrays ``(K, 2)`` x, y px."""
     if seq_dir.exists() and any(seq_dir.iterdir()):
         raise FileExistsError(f"{seq_dir}: already exists and is not empty; refusing to overwrite it")
     (seq_dir / "frames").mkdir(parents=True, exist_ok=True)
-    columns = {"frame": list(range(len(images))), "force_n": force_n}
+    columns = {"frame": list(range(len(images)))}
+    if force_n is not None:
+        columns["force_n"] = force_n
     if time_s is not None:
         columns["time_s"] = time_s
     if probe_x_mm is not None:
         columns["probe_x_mm"] = probe_x_mm
-    with open(seq_dir / "meta.csv", "w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(columns)
-        for row in zip(*columns.values()):
-            writer.writerow([f"{v:.6g}" if isinstance(v, float) else v for v in row])
+    _write_csv(seq_dir / "meta.csv", list(columns), zip(*columns.values()))
+    if needle_tips is not None:
+        tips = np.asarray(needle_tips, np.float64)
+        _write_csv(seq_dir / "needle.csv", ["frame", "tip_x", "tip_y"],
+                   ((i, float(x), float(y)) for i, (x, y) in enumerate(tips) if np.isfinite([x, y]).all()))
+    if needle_shafts is not None:
+        _write_csv(seq_dir / "shaft.csv", ["frame", "x", "y"],
+                   ((i, float(x), float(y)) for i, shaft in enumerate(needle_shafts) for x, y in np.asarray(shaft)))
     for i, image in enumerate(images):
         Image.fromarray(np.asarray(image, np.uint8)).save(seq_dir / "frames" / f"{i:06d}.png")
     if masks is not None:
@@ -153,6 +184,14 @@ def write_sequence(
         (seq_dir / "flow").mkdir(exist_ok=True)
         for i, flow in enumerate(flows):
             np.save(seq_dir / "flow" / f"{i:06d}.npy", np.asarray(flow, np.float32))
+
+
+def _write_csv(path: Path, header: list[str], rows) -> None:
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(header)
+        for row in rows:
+            writer.writerow([f"{v:.6g}" if isinstance(v, float) else v for v in row])
 
 
 # ----------------------------------------------------------------------------------------- reading
@@ -192,11 +231,16 @@ def _read_info(path: Path) -> DatasetInfo:
     spacing = raw.get("pixel_spacing_mm")
     if not isinstance(spacing, (int, float)) or not spacing > 0:
         raise DatasetFormatError(f"{path}: 'pixel_spacing_mm' must be a positive number, got {spacing!r}")
-    return DatasetInfo(image_size=(size[0], size[1]), pixel_spacing_mm=float(spacing), generator=raw.get("generator"))
+    kind = raw.get("kind")
+    if kind is not None and kind not in FORCE_INDEXED_KINDS + FORCE_FREE_KINDS:
+        raise DatasetFormatError(f"{path}: 'kind' must be one of {', '.join(FORCE_INDEXED_KINDS + FORCE_FREE_KINDS)} "
+                                 f"(or absent: force-indexed), got {kind!r}")
+    return DatasetInfo(image_size=(size[0], size[1]), pixel_spacing_mm=float(spacing), generator=raw.get("generator"),
+                       kind=kind)
 
 
 def _read_sequence(seq_dir: Path, split: str, info: DatasetInfo) -> SequenceInfo:
-    columns = _read_meta(seq_dir / "meta.csv")
+    columns = _read_meta(seq_dir / "meta.csv", ("frame", "force_n") if info.has_forces else ("frame", "time_s"))
     frames = columns["frame"].astype(int)
     if np.any(frames != columns["frame"]) or np.any(frames < 0) or len(set(frames)) != len(frames):
         raise DatasetFormatError(f"{seq_dir / 'meta.csv'}: 'frame' must be distinct non-negative integers")
@@ -204,12 +248,13 @@ def _read_sequence(seq_dir: Path, split: str, info: DatasetInfo) -> SequenceInfo
         path=seq_dir,
         split=split,
         frames=frames,
-        force_n=columns["force_n"],
+        force_n=columns.get("force_n"),
         time_s=columns.get("time_s"),
         probe_x_mm=columns.get("probe_x_mm"),
         has_masks=(seq_dir / "masks").is_dir(),
         has_flow=(seq_dir / "flow").is_dir(),
-        needle_tips=_read_needle(seq_dir / "needle.csv", frames),
+        needle_tips=_read_needle(seq_dir / "needle.csv", frames, info.image_size),
+        needle_shafts=_read_shafts(seq_dir / "shaft.csv", frames),
     )
     h, w = info.image_size
     for i in range(len(seq)):
@@ -221,17 +266,17 @@ def _read_sequence(seq_dir: Path, split: str, info: DatasetInfo) -> SequenceInfo
     return seq
 
 
-def _read_meta(path: Path) -> dict[str, np.ndarray]:
+def _read_meta(path: Path, required: tuple[str, ...] = REQUIRED_COLUMNS) -> dict[str, np.ndarray]:
     if not path.is_file():
-        raise DatasetFormatError(f"{path}: missing (expected columns {', '.join(REQUIRED_COLUMNS)})")
+        raise DatasetFormatError(f"{path}: missing (expected columns {', '.join(required)})")
     with open(path, newline="") as fh:
         rows = list(csv.DictReader(fh))
         header = rows[0].keys() if rows else []
-    missing = [c for c in REQUIRED_COLUMNS if c not in header]
+    missing = [c for c in required if c not in header]
     if missing:
         raise DatasetFormatError(f"{path}: missing column(s) {', '.join(missing)} (or no rows)")
     out = {}
-    for col in REQUIRED_COLUMNS + OPTIONAL_COLUMNS:
+    for col in dict.fromkeys(REQUIRED_COLUMNS + OPTIONAL_COLUMNS):
         if col not in header:
             continue
         values = []
@@ -247,21 +292,43 @@ def _read_meta(path: Path) -> dict[str, np.ndarray]:
     return out
 
 
-def _read_needle(path: Path, frames: np.ndarray) -> np.ndarray | None:
+def _read_needle(path: Path, frames: np.ndarray, size: tuple[int, int]) -> np.ndarray | None:
+    """needle.csv's tips ``(N, 2)`` by meta.csv row, NaN for frames it does not list (sparse tips)."""
     if not path.is_file():
         return None
     tips = np.full((len(frames), 2), np.nan)
+    h, w = size
+    for line, frame, (x, y) in _frame_points(path, ("tip_x", "tip_y"), frames):
+        if not (-0.5 <= x <= w - 0.5 and -0.5 <= y <= h - 0.5):
+            raise DatasetFormatError(f"{path}: line {line}: tip ({x:g}, {y:g}) is outside the {h}x{w} image")
+        tips[frame] = (x, y)
+    return tips
+
+
+def _read_shafts(path: Path, frames: np.ndarray) -> list[np.ndarray] | None:
+    """shaft.csv's polylines by meta.csv row (file order within a frame), ``(0, 2)`` for frames it does not list."""
+    if not path.is_file():
+        return None
+    points: list[list[tuple[float, float]]] = [[] for _ in frames]
+    for _, frame, point in _frame_points(path, ("x", "y"), frames):
+        points[frame].append(point)
+    return [np.asarray(p, np.float64).reshape(-1, 2) for p in points]
+
+
+def _frame_points(path: Path, columns: tuple[str, str], frames: np.ndarray):
+    """``(line, meta.csv row, (x, y))`` of every row of a ``frame,<x>,<y>`` csv, validated."""
     index = {int(f): i for i, f in enumerate(frames)}
     with open(path, newline="") as fh:
         for line, row in enumerate(csv.DictReader(fh), start=2):
             try:
-                frame, x, y = int(row["frame"]), float(row["tip_x"]), float(row["tip_y"])
+                frame, x, y = int(row["frame"]), float(row[columns[0]]), float(row[columns[1]])
             except (KeyError, TypeError, ValueError):
-                raise DatasetFormatError(f"{path}: line {line}: expected numeric frame,tip_x,tip_y") from None
+                raise DatasetFormatError(f"{path}: line {line}: expected numeric frame,{','.join(columns)}") from None
+            if not (math.isfinite(x) and math.isfinite(y)):
+                raise DatasetFormatError(f"{path}: line {line}: ({x}, {y}) is not finite; leave frames without one out")
             if frame not in index:
                 raise DatasetFormatError(f"{path}: line {line}: frame {frame} is not in meta.csv")
-            tips[index[frame]] = (x, y)
-    return tips
+            yield line, index[frame], (x, y)
 
 
 def _check_png(path: Path, size: tuple[int, int]) -> None:

@@ -74,22 +74,42 @@ class RAFTRegistrar(Registrar):
         *,
         num_iters: int | None = None,
         flow_init: torch.Tensor | None = None,
+        reference_features: torch.Tensor | None = None,
     ) -> list[torch.Tensor]:
         """Flows ``(B, 2, H, W)`` after each of ``num_iters`` updates, from ``flow_init`` ``(B, 2, H, W)`` if
-        given, else from zero."""
+        given, else from zero. ``reference_features``: :meth:`encode_reference` of ``reference`` (a video's fixed
+        reference is encoded once); ``None`` encodes it here."""
         check_pair_batch(deformed, reference)
         check_flow_init(flow_init, deformed)
         h, w = deformed.shape[-2:]
         pad = _padding(h, w, self.min_size)
         image1 = _to_raft_input(deformed, pad)
-        image2 = _to_raft_input(reference, pad)
+        if reference_features is None:
+            image2 = _to_raft_input(reference, pad)
+            fmap1, fmap2 = torch.chunk(self.raft.feature_encoder(torch.cat([image1, image2], dim=0)), chunks=2, dim=0)
+        else:
+            fmap1 = self.raft.feature_encoder(image1)
+            if reference_features.shape != fmap1.shape:
+                raise ValueError(f"reference_features: expected {tuple(fmap1.shape)} (encode_reference of this "
+                                 f"reference), got {tuple(reference_features.shape)}")
+            fmap2 = reference_features
         init = F.pad(flow_init, pad, mode="replicate") if flow_init is not None else None
-        flows = self._refine(image1, image2, num_iters or self.num_iters, init)
+        flows = self._refine(image1, fmap1, fmap2, num_iters or self.num_iters, init)
         left, _, top, _ = pad
         return [f[..., top : top + h, left : left + w] for f in flows]
 
-    def _refine(self, image1: torch.Tensor, image2: torch.Tensor, num_iters: int, flow_init: torch.Tensor | None) -> list[torch.Tensor]:
-        """torchvision RAFT's forward, with coordinates starting at ``coords0 + flow_init / 8``.
+    def encode_reference(self, reference: torch.Tensor) -> torch.Tensor:
+        """RAFT's features of ``reference`` ``(B, 1, H, W)`` (padded as :meth:`iterations` pads), ``(B, C, H'/8, W'/8)``:
+        pass them as ``reference_features`` to register many frames to one reference. The encoder normalises each
+        image on its own (instance norm), so the features are those a joint pass computes."""
+        if reference.ndim != 4 or reference.shape[1] != 1:
+            raise ValueError(f"reference: expected (B, 1, H, W), got {tuple(reference.shape)}")
+        pad = _padding(*reference.shape[-2:], self.min_size)
+        return self.raft.feature_encoder(_to_raft_input(reference, pad))
+
+    def _refine(self, image1: torch.Tensor, fmap1: torch.Tensor, fmap2: torch.Tensor, num_iters: int,
+                flow_init: torch.Tensor | None) -> list[torch.Tensor]:
+        """torchvision RAFT's forward from the two feature maps, with coordinates starting at ``coords0 + flow_init / 8``.
 
         The iterations' change of coordinates is upsampled (RAFT's convex upsampling) and added to the
         full-resolution ``flow_init``: a warm start keeps the detail of the initial flow that the 1/8
@@ -97,7 +117,6 @@ class RAFTRegistrar(Registrar):
         """
         raft = self.raft
         b, _, h, w = image1.shape
-        fmap1, fmap2 = torch.chunk(raft.feature_encoder(torch.cat([image1, image2], dim=0)), chunks=2, dim=0)
         raft.corr_block.build_pyramid(fmap1, fmap2)
         context_out = raft.context_encoder(image1)
         hidden_size = raft.update_block.hidden_state_size

@@ -1,0 +1,91 @@
+"""Registering a video to one frame: the warm start, the reference encoded once, and clear errors."""
+
+import numpy as np
+import pytest
+import torch
+
+from usflow import StreamingRegistrar, register, register_sequence
+from usflow.baselines import DISRegistrar, IdentityRegistrar
+from usflow.baselines.base import Registrar
+from usflow.flow import warp
+
+
+def _video(n=4, size=96, seed=0):
+    """A smooth random texture shifted right by 0.8 px per frame: frames (n, H, W) uint8."""
+    rng = np.random.default_rng(seed)
+    from scipy.ndimage import gaussian_filter
+
+    base = gaussian_filter(rng.random((size, size)), 2.0)
+    base = (base - base.min()) / np.ptp(base)
+    frames = [warp(base, np.tile(np.array([-0.8 * i, 0.0], np.float32), (size, size, 1))) for i in range(n)]
+    return (np.stack(frames) * 255).round().astype(np.uint8)
+
+
+class _Recorder(Registrar):
+    """Returns flow_init + 1 px in x, and remembers every warm start it was given."""
+
+    def __init__(self):
+        super().__init__()
+        self.inits = []
+
+    def forward(self, deformed, reference, flow_init=None):
+        self.inits.append(None if flow_init is None else flow_init.clone())
+        base = torch.zeros((deformed.shape[0], 2, *deformed.shape[-2:])) if flow_init is None else flow_init
+        return base + torch.tensor([1.0, 0.0]).view(1, 2, 1, 1)
+
+
+def test_each_frame_starts_from_the_previous_flow():
+    rec = _Recorder()
+    flows = register_sequence(_video(4), registrar=rec)
+    assert rec.inits[0] is None and all(i is not None for i in rec.inits[1:])
+    np.testing.assert_allclose(flows[:, 0, 0, 0], [1, 2, 3, 4])  # each flow grew from the last one
+    rec_cold = _Recorder()
+    flows = register_sequence(_video(4), registrar=rec_cold, warm_start=False)
+    assert all(i is None for i in rec_cold.inits) and np.allclose(flows[..., 0], 1)
+
+
+def test_without_warm_start_it_equals_register_per_frame():
+    frames = _video(3)
+    flows = register_sequence(frames, method="dis", warm_start=False)
+    for i, frame in enumerate(frames):
+        np.testing.assert_array_equal(flows[i], register(frames[0], frame, method="dis"))
+    inner = flows[2][16:-16, 16:-16]
+    assert abs(inner[..., 0].mean() - (-1.6)) < 0.3  # frame 2 is frame 0 moved 1.6 px right: u = -1.6
+
+
+def test_raft_reference_encoded_once_gives_the_pairwise_flows():
+    from usflow.models.raft import RAFTRegistrar
+
+    torch.manual_seed(0)
+    net = RAFTRegistrar(num_iters=2).eval()
+    frames = _video(3)
+    stream = StreamingRegistrar(net, frames[0], warm_start=False)
+    assert stream._features is not None
+    with torch.no_grad():
+        ref = torch.from_numpy(frames[0] / 255.0).float()[None, None]
+        for frame in frames[1:]:
+            expected = net(torch.from_numpy(frame / 255.0).float()[None, None], ref)[0].permute(1, 2, 0).numpy()
+            np.testing.assert_allclose(stream(frame), expected, atol=1e-4)
+
+
+def test_reset_forgets_the_previous_flow():
+    rec = _Recorder()
+    stream = StreamingRegistrar(rec, _video(1)[0])
+    stream(_video(1)[0])
+    stream.reset()
+    stream(_video(1)[0])
+    assert rec.inits[-1] is None
+
+
+def test_bad_input_is_one_line():
+    frames = _video(2)
+    with pytest.raises(ValueError, match="warm_start: IdentityRegistrar takes no flow_init"):
+        StreamingRegistrar(IdentityRegistrar(), frames[0])
+    stream = StreamingRegistrar(DISRegistrar(), frames[0])
+    with pytest.raises(ValueError, match=r"frame: expected the reference's shape \(96, 96\), got \(64, 64\)"):
+        stream(np.zeros((64, 64), np.uint8))
+    with pytest.raises(ValueError, match=r"frames: expected \(N, H, W\)"):
+        register_sequence(frames[0], method="dis")
+    with pytest.raises(ValueError, match=r"reference: expected a frame index in 0..1, got 5"):
+        register_sequence(frames, method="dis", reference=5)
+    assert register_sequence(frames, method="identity").shape == (2, 96, 96, 2)  # no warm start: every frame from zero
