@@ -140,7 +140,7 @@ def test_uraft_is_the_network_alone(pair, tmp_path, monkeypatch):
     assert flow.shape == (96, 96, 2) and np.isfinite(flow).all()
     with pytest.raises(AssertionError, match="classical code ran"):
         register(ref, deformed, method="pipeline", checkpoint=chain)  # the patch does catch a DIS stage
-    with pytest.raises(ValueError, match="holds a Pipeline, not the U-RAFT network alone; use method='pipeline'"):
+    with pytest.raises(ValueError, match="holds a Pipeline, not the RAFTRegistrar network alone of method=.uraft.; use method=.pipeline."):
         register(ref, deformed, method="uraft", checkpoint=chain)
     with pytest.raises(ValueError, match="num_iters: applies to method='uraft'"):
         register(ref, deformed, method="pipeline", checkpoint=chain, num_iters=4)
@@ -160,3 +160,21 @@ def test_register_uses_the_trained_iteration_count(pair, tmp_path):
     assert registrar_for("uraft", path, 7).num_iters == 7
     ref, deformed, _ = pair
     np.testing.assert_array_equal(register(ref, deformed, checkpoint=path), register(ref, deformed, checkpoint=path, num_iters=3))
+
+
+def test_flownet_method_runs_the_flownet_alone(pair, tmp_path):
+    import torch
+
+    from usflow.models.flownet import FlowNetRegistrar
+    from usflow.models.raft import RAFTRegistrar
+
+    from .conftest import save_registrar
+
+    ref, deformed, _ = pair
+    torch.manual_seed(0)
+    flownet = save_registrar(FlowNetRegistrar(), tmp_path / "flownet.pt")
+    flow = register(ref, deformed, method="flownet", checkpoint=flownet)
+    assert flow.shape == (96, 96, 2) and np.abs(flow).max() < 0.1  # untrained: near-zero flow
+    raft = save_registrar(RAFTRegistrar(num_iters=1), tmp_path / "raft.pt")
+    with pytest.raises(ValueError, match="holds a RAFTRegistrar, not the FlowNetRegistrar network alone of method='flownet'"):
+        register(ref, deformed, method="flownet", checkpoint=raft)

@@ -17,11 +17,13 @@ from usflow.baselines import DISRegistrar, FarnebackRegistrar, IdentityRegistrar
 from usflow.baselines.base import Registrar
 from usflow.baselines.demons import DemonsRegistrar
 from usflow.flow import flow_to_numpy, flow_to_torch
+from usflow.models.flownet import FlowNetRegistrar
 from usflow.models.raft import RAFTRegistrar
 from usflow.torch_files import load_torch_file
 
 CLASSICAL = {"farneback": FarnebackRegistrar, "dis": DISRegistrar, "demons": DemonsRegistrar, "identity": IdentityRegistrar}
-METHODS = ("uraft", "pipeline", *CLASSICAL)
+NETWORKS = {"uraft": RAFTRegistrar, "flownet": FlowNetRegistrar}  # a method name → the one network it runs
+METHODS = (*NETWORKS, "pipeline", *CLASSICAL)
 
 
 def register(
@@ -38,6 +40,7 @@ def register(
     ``method``: "uraft" — the network alone, one RAFT pass (needs ``checkpoint``, a training checkpoint or
     weights file of a network, e.g. ``weights/uraft.pt``); "pipeline" — any trained or classical pipeline
     from its ``checkpoint`` (e.g. a network followed by classical steps), reported under its own name;
+    "flownet" — the unsupervised FlowNet baseline alone (its ``checkpoint``, ``model=flownet``);
     "farneback", "dis", "demons", "identity". ``num_iters``: RAFT update iterations of a "uraft" network
     (``None``: as trained); ``flow_init`` (a warm start, ``(H, W, 2)``, e.g. the previous frame's flow)
     applies to every method but "identity".
@@ -97,12 +100,12 @@ def registrar_for(method: str, checkpoint: str | None = None, num_iters: int | N
         raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
     if checkpoint is None:
         raise ValueError(f"checkpoint: method={method!r} needs a trained checkpoint or weights file (e.g. weights/uraft.pt)")
-    if method == "pipeline" and num_iters is not None:
-        raise ValueError("num_iters: applies to method='uraft'; a pipeline runs its stages as recorded")
+    if method != "uraft" and num_iters is not None:
+        raise ValueError(f"num_iters: applies to method='uraft'; {method!r} runs as recorded")
     target = str(read_checkpoint(checkpoint)["registrar"].get("target"))
-    if method == "uraft" and target != class_target(RAFTRegistrar):  # checked before anything is built
-        raise ValueError(f"checkpoint={checkpoint}: holds a {target.rpartition('.')[2]}, not the U-RAFT network alone; "
-                         "use method='pipeline' for it")
+    if method in NETWORKS and target != class_target(NETWORKS[method]):  # checked before anything is built
+        raise ValueError(f"checkpoint={checkpoint}: holds a {target.rpartition('.')[2]}, not the {NETWORKS[method].__name__} "
+                         f"network alone of method={method!r}; use method='pipeline' for it")
     return load_registrar(checkpoint, num_iters=num_iters)
 
 

@@ -152,9 +152,16 @@ def test_force_free_sequence_round_trip_with_needle_and_nan_flow(tmp_path):
     tips = np.array([[3.0, 4.0], [np.nan, np.nan], [6.5, 7.0]])
     shafts = [np.array([[0.0, 0.0], [3.0, 4.0]]), np.zeros((0, 2)), np.array([[0.0, 0.0], [3.0, 3.5], [6.5, 7.0]])]
     write_sequence(root / "test" / "ins_0", [np.zeros((32, 32), np.uint8)] * 3, None, time_s=[0.0, 0.1, 0.2],
-                   flows=[flow] * 3, needle_tips=tips, needle_shafts=shafts)
+                   flows=[flow] * 3, needle_tips=tips, needle_shafts=shafts, attributes={"curvature": "small"})
     seq = read_dataset(root).split("test")[0]
+    assert seq.attributes == {"curvature": "small"}
     np.testing.assert_array_equal(seq.needle_tips, tips)
     assert [s.shape for s in seq.needle_shafts] == [(2, 2), (0, 2), (3, 2)]
     np.testing.assert_array_equal(seq.needle_shafts[2], shafts[2])
     assert np.isnan(seq.load_flow(1)[6, 6]).all() and seq.force_n is None
+
+
+def test_sequence_json_must_be_an_object(tiny_dataset):
+    (_first_seq(tiny_dataset) / "sequence.json").write_text("[1, 2]")
+    with pytest.raises(DatasetFormatError, match=r"seq_00/sequence\.json: expected a JSON object, got list"):
+        read_dataset(tiny_dataset)

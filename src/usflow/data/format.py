@@ -9,6 +9,8 @@ Layout (documented for users in ``data/README.md``)::
     <root>/<split>/<sequence>/flow/000000.npy     optional, float32 (H, W, 2), frame 0 → this frame
     <root>/<split>/<sequence>/needle.csv          optional, frame,tip_x,tip_y
     <root>/<split>/<sequence>/shaft.csv           optional, frame,x,y: the needle shaft, entry → tip, per frame
+    <root>/<split>/<sequence>/sequence.json       optional, a JSON object of facts about the sequence
+                                                  (e.g. "rate_bpm" of a respiratory clip, "curvature" of a needle)
 
 Reading validates everything up front; any problem raises :class:`DatasetFormatError` with one line
 naming the file and what was expected.
@@ -80,6 +82,7 @@ class SequenceInfo:
     has_flow: bool = False
     needle_tips: np.ndarray | None = field(default=None, repr=False)  # (N, 2) x, y pixels; NaN where absent
     needle_shafts: list[np.ndarray] | None = field(default=None, repr=False)  # N arrays (K, 2) x, y px; (0, 2) where absent
+    attributes: dict = field(default_factory=dict)  # sequence.json
 
     @property
     def name(self) -> str:
@@ -152,10 +155,12 @@ def write_sequence(
     flows: list[np.ndarray] | None = None,
     needle_tips: np.ndarray | None = None,
     needle_shafts: list[np.ndarray] | None = None,
+    attributes: dict | None = None,
 ) -> None:
     """Write one sequence folder. ``images``/``masks``: uint8 ``(H, W)``; ``flows``: ``(H, W, 2)`` (NaN where
     undefined); ``force_n``: ``None`` for a force-free kind (then give ``time_s``); ``needle_tips``: ``(N, 2)``
-    x, y px (NaN rows are left out of needle.csv); ``needle_shafts``: N arrays ``(K, 2)`` x, y px."""
+    x, y px (NaN rows are left out of needle.csv); ``needle_shafts``: N arrays ``(K, 2)`` x, y px; ``attributes``:
+    sequence.json (JSON-serialisable facts about the sequence)."""
     if seq_dir.exists() and any(seq_dir.iterdir()):
         raise FileExistsError(f"{seq_dir}: already exists and is not empty; refusing to overwrite it")
     (seq_dir / "frames").mkdir(parents=True, exist_ok=True)
@@ -171,6 +176,8 @@ def write_sequence(
         tips = np.asarray(needle_tips, np.float64)
         _write_csv(seq_dir / "needle.csv", ["frame", "tip_x", "tip_y"],
                    ((i, float(x), float(y)) for i, (x, y) in enumerate(tips) if np.isfinite([x, y]).all()))
+    if attributes is not None:
+        (seq_dir / "sequence.json").write_text(json.dumps(attributes, indent=2) + "\n")
     if needle_shafts is not None:
         _write_csv(seq_dir / "shaft.csv", ["frame", "x", "y"],
                    ((i, float(x), float(y)) for i, shaft in enumerate(needle_shafts) for x, y in np.asarray(shaft)))
@@ -255,6 +262,7 @@ def _read_sequence(seq_dir: Path, split: str, info: DatasetInfo) -> SequenceInfo
         has_flow=(seq_dir / "flow").is_dir(),
         needle_tips=_read_needle(seq_dir / "needle.csv", frames, info.image_size),
         needle_shafts=_read_shafts(seq_dir / "shaft.csv", frames),
+        attributes=_read_attributes(seq_dir / "sequence.json"),
     )
     h, w = info.image_size
     for i in range(len(seq)):
@@ -313,6 +321,18 @@ def _read_shafts(path: Path, frames: np.ndarray) -> list[np.ndarray] | None:
     for _, frame, point in _frame_points(path, ("x", "y"), frames):
         points[frame].append(point)
     return [np.asarray(p, np.float64).reshape(-1, 2) for p in points]
+
+
+def _read_attributes(path: Path) -> dict:
+    if not path.is_file():
+        return {}
+    try:
+        raw = json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise DatasetFormatError(f"{path}: not valid JSON ({err.msg}, line {err.lineno})") from None
+    if not isinstance(raw, dict):
+        raise DatasetFormatError(f"{path}: expected a JSON object, got {type(raw).__name__}")
+    return raw
 
 
 def _frame_points(path: Path, columns: tuple[str, str], frames: np.ndarray):
