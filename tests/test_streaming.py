@@ -53,18 +53,29 @@ def test_without_warm_start_it_equals_register_per_frame():
     assert abs(inner[..., 0].mean() - (-1.6)) < 0.3  # frame 2 is frame 0 moved 1.6 px right: u = -1.6
 
 
-def test_raft_reference_encoded_once_gives_the_pairwise_flows():
+def test_fixed_as_deformed_gives_the_compensating_flows():
+    frames = _video(3)
+    flows = register_sequence(frames, method="dis", fixed_role="deformed", warm_start=False)
+    np.testing.assert_array_equal(flows[2], register(frames[2], frames[0], method="dis"))
+    inner = (slice(16, -16), slice(16, -16))
+    compensated = warp(frames[2] / 255.0, flows[2])
+    assert np.abs(compensated - frames[0] / 255.0)[inner].mean() < 0.5 * np.abs(frames[2] / 255.0 - frames[0] / 255.0)[inner].mean()
+
+
+@pytest.mark.parametrize("fixed_role", ["reference", "deformed"])
+def test_raft_fixed_frame_encoded_once_gives_the_pairwise_flows(fixed_role):
     from usflow.models.raft import RAFTRegistrar
 
     torch.manual_seed(0)
     net = RAFTRegistrar(num_iters=2).eval()
     frames = _video(3)
-    stream = StreamingRegistrar(net, frames[0], warm_start=False)
+    stream = StreamingRegistrar(net, frames[0], fixed_role=fixed_role, warm_start=False)
     assert stream._features is not None
+    as_t = lambda f: torch.from_numpy(f / 255.0).float()[None, None]  # noqa: E731
     with torch.no_grad():
-        ref = torch.from_numpy(frames[0] / 255.0).float()[None, None]
         for frame in frames[1:]:
-            expected = net(torch.from_numpy(frame / 255.0).float()[None, None], ref)[0].permute(1, 2, 0).numpy()
+            pair = (as_t(frame), as_t(frames[0])) if fixed_role == "reference" else (as_t(frames[0]), as_t(frame))
+            expected = net(*pair)[0].permute(1, 2, 0).numpy()
             np.testing.assert_allclose(stream(frame), expected, atol=1e-4)
 
 
@@ -82,10 +93,12 @@ def test_bad_input_is_one_line():
     with pytest.raises(ValueError, match="warm_start: IdentityRegistrar takes no flow_init"):
         StreamingRegistrar(IdentityRegistrar(), frames[0])
     stream = StreamingRegistrar(DISRegistrar(), frames[0])
-    with pytest.raises(ValueError, match=r"frame: expected the reference's shape \(96, 96\), got \(64, 64\)"):
+    with pytest.raises(ValueError, match=r"frame: expected the fixed frame's shape \(96, 96\), got \(64, 64\)"):
         stream(np.zeros((64, 64), np.uint8))
     with pytest.raises(ValueError, match=r"frames: expected \(N, H, W\)"):
         register_sequence(frames[0], method="dis")
-    with pytest.raises(ValueError, match=r"reference: expected a frame index in 0..1, got 5"):
-        register_sequence(frames, method="dis", reference=5)
+    with pytest.raises(ValueError, match=r"fixed: expected a frame index in 0..1, got 5"):
+        register_sequence(frames, method="dis", fixed=5)
+    with pytest.raises(ValueError, match=r"fixed_role: expected one of reference, deformed, got 'moving'"):
+        register_sequence(frames, method="dis", fixed_role="moving")
     assert register_sequence(frames, method="identity").shape == (2, 96, 96, 2)  # no warm start: every frame from zero

@@ -1,4 +1,4 @@
-"""Registration of a video to one reference frame, frame by frame (respiratory compensation, needle tracking).
+"""Registration of a video to one fixed frame, frame by frame (respiratory compensation, needle tracking).
 
 :class:`StreamingRegistrar` keeps what a video's fixed reference lets it keep (a network's features of the
 reference frame, :meth:`usflow.models.raft.RAFTRegistrar.encode_reference`) and warm-starts each new frame from
@@ -27,64 +27,81 @@ def takes_warm_start(registrar: Registrar) -> bool:
     return "flow_init" in inspect.signature(registrar.forward).parameters
 
 
-class StreamingRegistrar:
-    """``stream(frame)`` → the flow ``(H, W, 2)`` float32 from the reference to ``frame``.
+ROLES = ("reference", "deformed")
 
-    ``registrar``: any :class:`~usflow.baselines.base.Registrar`; ``reference``: ``(H, W)`` uint8 or float in
-    [0, 1]. ``warm_start``: each frame starts from the flow of the frame before it (registrars that take a
-    ``flow_init``; the first frame starts from zero). A registrar with ``encode_reference`` encodes the reference
-    once. :meth:`reset` starts a new video (or restarts the warm start) without rebuilding the registrar.
+
+class StreamingRegistrar:
+    """``stream(frame)`` → the flow ``(H, W, 2)`` float32 between the fixed frame and ``frame``.
+
+    ``registrar``: any :class:`~usflow.baselines.base.Registrar`; ``fixed``: ``(H, W)`` uint8 or float in [0, 1].
+    ``fixed_role``: "reference" — flows ``u`` with ``frame(x) ≈ fixed(x + u(x))`` (the dataset's ground-truth
+    direction); "deformed" — flows with ``fixed(x) ≈ frame(x + u(x))``, so ``warp(frame, u) ≈ fixed``: motion
+    compensation onto the fixed frame. ``warm_start``: each frame starts from the flow of the frame before it
+    (registrars that take a ``flow_init``; the first frame starts from zero). A registrar with ``encode`` (RAFT)
+    encodes the fixed frame once. :meth:`reset` starts again without rebuilding the registrar.
     """
 
-    def __init__(self, registrar: Registrar, reference: np.ndarray, *, warm_start: bool = True):
+    def __init__(self, registrar: Registrar, fixed: np.ndarray, *, fixed_role: str = "reference", warm_start: bool = True):
+        if fixed_role not in ROLES:
+            raise ValueError(f"fixed_role: expected one of {', '.join(ROLES)}, got {fixed_role!r}")
         if warm_start and not takes_warm_start(registrar):
             raise ValueError(f"warm_start: {type(registrar).__name__} takes no flow_init; use warm_start=False")
         self.registrar = registrar.eval()
+        self.fixed_role = fixed_role
         self.warm_start = warm_start
-        self.reset(reference)
+        self.reset(fixed)
 
-    def reset(self, reference: np.ndarray | None = None) -> None:
-        """Forget the previous flow; with ``reference``, register to that frame from now on."""
-        if reference is not None:
-            self._reference = torch.from_numpy(as_unit_float(np.asarray(reference)[None], "reference"))[:, None]
-            encode = getattr(self.registrar, "encode_reference", None)
+    def reset(self, fixed: np.ndarray | None = None) -> None:
+        """Forget the previous flow; with ``fixed``, register to that frame from now on."""
+        if fixed is not None:
+            self._fixed = _as_batch(fixed, "fixed")
+            encode = getattr(self.registrar, "encode", None)
             with torch.no_grad():
-                self._features = encode(self._reference) if encode is not None else None
+                self._features = encode(self._fixed) if encode is not None else None
         self._previous: torch.Tensor | None = None
 
     @torch.no_grad()
     def __call__(self, frame: np.ndarray) -> np.ndarray:
-        deformed = torch.from_numpy(as_unit_float(np.asarray(frame)[None], "frame"))[:, None]
-        if deformed.shape != self._reference.shape:
-            raise ValueError(f"frame: expected the reference's shape {tuple(self._reference.shape[-2:])}, "
-                             f"got {tuple(deformed.shape[-2:])}")
+        moving = _as_batch(frame, "frame")
+        if moving.shape != self._fixed.shape:
+            raise ValueError(f"frame: expected the fixed frame's shape {tuple(self._fixed.shape[-2:])}, "
+                             f"got {tuple(moving.shape[-2:])}")
+        deformed, reference = (moving, self._fixed) if self.fixed_role == "reference" else (self._fixed, moving)
         kwargs = {}
         if self.warm_start and self._previous is not None:
             kwargs["flow_init"] = self._previous
         if self._features is not None:
-            flow = self.registrar.iterations(deformed, self._reference, reference_features=self._features, **kwargs)[-1]
+            kwargs[f"{self.fixed_role}_features"] = self._features
+            flow = self.registrar.iterations(deformed, reference, **kwargs)[-1]
         else:
-            flow = self.registrar(deformed, self._reference, **kwargs)
+            flow = self.registrar(deformed, reference, **kwargs)
         self._previous = flow
         return flow_to_numpy(flow[0]).astype(np.float32)
 
 
-def register_sequence(frames: Iterable[np.ndarray] | np.ndarray, *, method: str = "uraft", checkpoint: str | None = None,
-                      registrar: Registrar | None = None, reference: int = 0, warm_start: bool = True,
-                      num_iters: int | None = None, progress: bool = False) -> np.ndarray:
-    """Flows ``(N, H, W, 2)`` from frame ``reference`` of ``frames`` (``(N, H, W)``) to every frame, in order.
+def _as_batch(image: np.ndarray, name: str) -> torch.Tensor:
+    """``(H, W)`` uint8 or [0, 1] float → ``(1, 1, H, W)`` float32."""
+    return torch.from_numpy(as_unit_float(np.asarray(image)[None], name))[:, None]
 
-    The registrar is ``registrar`` if given, else :func:`usflow.registration.registrar_for` (``method``,
-    ``checkpoint``, ``num_iters`` as in :func:`usflow.register`). ``warm_start`` as in :class:`StreamingRegistrar`
-    (a registrar that takes no warm start, e.g. "identity", registers every frame from zero).
+
+def register_sequence(frames: Iterable[np.ndarray] | np.ndarray, *, method: str = "uraft", checkpoint: str | None = None,
+                      registrar: Registrar | None = None, fixed: int = 0, fixed_role: str = "reference",
+                      warm_start: bool = True, num_iters: int | None = None, progress: bool = False) -> np.ndarray:
+    """Flows ``(N, H, W, 2)`` between frame ``fixed`` of ``frames`` (``(N, H, W)``) and every frame, in order.
+
+    ``fixed_role`` as in :class:`StreamingRegistrar`: "reference" gives flows from the fixed frame to each frame
+    (``frames[i](x) ≈ frames[fixed](x + u_i(x))``), "deformed" the flows that warp each frame onto it
+    (``warp(frames[i], u_i) ≈ frames[fixed]``). The registrar is ``registrar`` if given, else
+    :func:`usflow.registration.registrar_for` (``method``, ``checkpoint``, ``num_iters`` as in
+    :func:`usflow.register`). ``warm_start`` as in :class:`StreamingRegistrar` (a registrar that takes no warm
+    start, e.g. "identity", registers every frame from zero).
     """
     frames = np.asarray(frames)
     if frames.ndim != 3 or len(frames) < 1:
         raise ValueError(f"frames: expected (N, H, W) grayscale frames, got shape {frames.shape}")
-    if not 0 <= reference < len(frames):
-        raise ValueError(f"reference: expected a frame index in 0..{len(frames) - 1}, got {reference}")
+    if not 0 <= fixed < len(frames):
+        raise ValueError(f"fixed: expected a frame index in 0..{len(frames) - 1}, got {fixed}")
     net = registrar if registrar is not None else registrar_for(method, checkpoint, num_iters)
-    stream = StreamingRegistrar(net, frames[reference], warm_start=warm_start and takes_warm_start(net))
+    stream = StreamingRegistrar(net, frames[fixed], fixed_role=fixed_role, warm_start=warm_start and takes_warm_start(net))
     bar = tqdm(frames, desc=f"registering {len(frames)} frames", unit="frame", disable=not progress)
     return np.stack([stream(frame) for frame in bar])
-

@@ -74,38 +74,39 @@ class RAFTRegistrar(Registrar):
         *,
         num_iters: int | None = None,
         flow_init: torch.Tensor | None = None,
+        deformed_features: torch.Tensor | None = None,
         reference_features: torch.Tensor | None = None,
     ) -> list[torch.Tensor]:
         """Flows ``(B, 2, H, W)`` after each of ``num_iters`` updates, from ``flow_init`` ``(B, 2, H, W)`` if
-        given, else from zero. ``reference_features``: :meth:`encode_reference` of ``reference`` (a video's fixed
-        reference is encoded once); ``None`` encodes it here."""
+        given, else from zero. ``deformed_features`` / ``reference_features``: :meth:`encode` of that image (a
+        video's fixed frame is encoded once); ``None`` encodes it here."""
         check_pair_batch(deformed, reference)
         check_flow_init(flow_init, deformed)
         h, w = deformed.shape[-2:]
         pad = _padding(h, w, self.min_size)
         image1 = _to_raft_input(deformed, pad)
-        if reference_features is None:
+        fmap1, fmap2 = deformed_features, reference_features
+        if fmap1 is None and fmap2 is None:
             image2 = _to_raft_input(reference, pad)
             fmap1, fmap2 = torch.chunk(self.raft.feature_encoder(torch.cat([image1, image2], dim=0)), chunks=2, dim=0)
-        else:
-            fmap1 = self.raft.feature_encoder(image1)
-            if reference_features.shape != fmap1.shape:
-                raise ValueError(f"reference_features: expected {tuple(fmap1.shape)} (encode_reference of this "
-                                 f"reference), got {tuple(reference_features.shape)}")
-            fmap2 = reference_features
+        fmap1 = self.raft.feature_encoder(image1) if fmap1 is None else fmap1
+        fmap2 = self.raft.feature_encoder(_to_raft_input(reference, pad)) if fmap2 is None else fmap2
+        if fmap1.shape != fmap2.shape:
+            raise ValueError(f"deformed_features / reference_features: expected encode() of these images, got shapes "
+                             f"{tuple(fmap1.shape)} and {tuple(fmap2.shape)}")
         init = F.pad(flow_init, pad, mode="replicate") if flow_init is not None else None
         flows = self._refine(image1, fmap1, fmap2, num_iters or self.num_iters, init)
         left, _, top, _ = pad
         return [f[..., top : top + h, left : left + w] for f in flows]
 
-    def encode_reference(self, reference: torch.Tensor) -> torch.Tensor:
-        """RAFT's features of ``reference`` ``(B, 1, H, W)`` (padded as :meth:`iterations` pads), ``(B, C, H'/8, W'/8)``:
-        pass them as ``reference_features`` to register many frames to one reference. The encoder normalises each
-        image on its own (instance norm), so the features are those a joint pass computes."""
-        if reference.ndim != 4 or reference.shape[1] != 1:
-            raise ValueError(f"reference: expected (B, 1, H, W), got {tuple(reference.shape)}")
-        pad = _padding(*reference.shape[-2:], self.min_size)
-        return self.raft.feature_encoder(_to_raft_input(reference, pad))
+    def encode(self, image: torch.Tensor) -> torch.Tensor:
+        """RAFT's features ``(B, C, H'/8, W'/8)`` of ``image`` ``(B, 1, H, W)`` (padded as :meth:`iterations` pads),
+        to pass as ``deformed_features`` or ``reference_features`` when many pairs share one frame. The encoder
+        normalises each image on its own (instance norm), so they are the features a joint pass computes."""
+        if image.ndim != 4 or image.shape[1] != 1:
+            raise ValueError(f"image: expected (B, 1, H, W), got {tuple(image.shape)}")
+        pad = _padding(*image.shape[-2:], self.min_size)
+        return self.raft.feature_encoder(_to_raft_input(image, pad))
 
     def _refine(self, image1: torch.Tensor, fmap1: torch.Tensor, fmap2: torch.Tensor, num_iters: int,
                 flow_init: torch.Tensor | None) -> list[torch.Tensor]:
