@@ -9,7 +9,7 @@ import pytest
 import torch
 from omegaconf import open_dict
 
-from usflow.cli.recipe import Stage, estimate_minutes, load_recipe, recipe_name, run_recipe, stage_configs, stage_state
+from usflow.cli.recipe import Stage, estimate_minutes, load_recipe, recipe_file, recipe_name, run_recipe, stage_configs, stage_state
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
@@ -21,6 +21,7 @@ def test_model_uraft_without_an_experiment_runs_the_uraft_recipe():
     assert recipe_name(auto, {"model": "uraft", "experiment": None}) == "uraft"
     assert recipe_name(auto, {"model": "uraft", "experiment": "uraft_phantom"}) is None
     assert recipe_name(auto, {"model": "dis", "experiment": None}) is None
+    assert recipe_name(auto, {"model": "flownet", "experiment": None}) == "flownet"
     assert recipe_name({"recipe": None}, {"model": "uraft", "experiment": None}) is None
     assert recipe_name({"recipe": "uraft"}, {"model": "dis", "experiment": None}) == "uraft"
 
@@ -100,3 +101,28 @@ def test_a_sweep_runs_every_jobs_stages_in_its_own_folder(tiny_dataset, tmp_path
             assert (sweep / job / stage / "checkpoints" / "last.ckpt").is_file()
         config = (sweep / job / "b" / "config.yaml").read_text()
         assert f"seed: {seed}" in config and str(sweep / job / "a" / "checkpoints" / "last.ckpt") in config
+
+
+def test_flownet_is_trained_by_the_stages_of_uraft(tmp_path):
+    flownet = load_recipe(recipe_file("flownet", CONFIGS))
+    assert [s.name for s in flownet] == [s.name for s in URAFT]
+    configs = stage_configs(CONFIGS, flownet, ["model=flownet", "loss=cyclic", "seed=2"], tmp_path)
+    uraft = stage_configs(CONFIGS, URAFT, ["model=uraft", "loss=cyclic", "seed=2"], tmp_path / "u")
+    for mine, theirs in zip(configs, uraft):
+        assert mine.model.net._target_.endswith("FlowNetRegistrar")
+        assert mine.trainer.max_steps == theirs.trainer.max_steps
+        assert mine.data._target_ == theirs.data._target_ and mine.loss._target_ == theirs.loss._target_
+        assert mine.model.optimizer.lr == theirs.model.optimizer.lr and mine.seed == 2
+    assert [c.model.name for c in configs] == ["flownet_pretrained", "flownet_pretrained", "flownet_cyclic"]
+    assert configs[2].model.net.pretrained == str(tmp_path / "pretraining_fluid" / "checkpoints" / "last.ckpt")
+
+
+def test_a_derived_recipe_names_only_its_base_stages(tmp_path):
+    (tmp_path / "recipes").mkdir()
+    (tmp_path / "recipes" / "base.yaml").write_text("stages: [{name: one, overrides: [a=1], seconds_per_step: 2.0}]\n")
+    (tmp_path / "recipes" / "mine.yaml").write_text("base: base\noverrides: [b=2]\nseconds_per_step: {one: 0.5}\n")
+    (stage,) = load_recipe(tmp_path / "recipes" / "mine.yaml")
+    assert stage.overrides == ("a=1", "b=2") and stage.seconds_per_step == 0.5
+    (tmp_path / "recipes" / "bad.yaml").write_text("base: base\nseconds_per_step: {two: 1.0}\n")
+    with pytest.raises(ValueError, match="seconds_per_step names 'two', not a stage of 'base'"):
+        load_recipe(tmp_path / "recipes" / "bad.yaml")

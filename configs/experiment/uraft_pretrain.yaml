@@ -13,8 +13,6 @@ tags: [uraft, pretrain, textures]
 optimized_metric: val/ssim
 model:
   name: raft_pretrained
-  net:
-    num_iters: 6
   optimizer:
     lr: 4.0e-4
   scheduler:

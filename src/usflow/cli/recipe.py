@@ -11,6 +11,7 @@ it: rerunning the same command with the same ``paths.output_dir`` continues wher
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +23,8 @@ from usflow.cli.common import compose_config, log
 
 # overrides of the user's command line that reach every stage, not only the last
 PASSED_TO_EVERY_STAGE = ("seed=", "data.root=", "data.default_root=", "paths.data_dir=", "trainer.accelerator=", "trainer.devices=")
+# model choice → the recipe `recipe: auto` runs for it (configs/recipes/<name>.yaml)
+RECIPES = {"uraft": "uraft", "flownet": "flownet"}
 # group choices that pick what runs; a recipe decides these itself
 RECIPE_CHOICES = ("model=", "experiment=", "recipe=")
 
@@ -45,25 +48,45 @@ def recipe_file(name: str, config_dir: str | Path) -> Path:
 
 
 def load_recipe(path: str | Path) -> list[Stage]:
-    """The stages of a recipe file; one line naming the file and the problem otherwise."""
+    """The stages of a recipe file; one line naming the file and the problem otherwise.
+
+    A recipe with ``base: <name>`` is that recipe's stages with its ``overrides`` appended to every stage (e.g.
+    another network trained the same way) and, per stage name, its own ``seconds_per_step``."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"recipe {path}: no such file (recipes are configs/recipes/<name>.yaml)")
-    stages = (yaml.safe_load(path.read_text()) or {}).get("stages")
+    raw = yaml.safe_load(path.read_text()) or {}
+    if "base" in raw:
+        return _derived_stages(path, raw)
+    stages = raw.get("stages")
     if not isinstance(stages, list) or not stages:
-        raise ValueError(f"recipe {path}: expected a non-empty list under 'stages'")
+        raise ValueError(f"recipe {path}: expected a non-empty list under 'stages' (or a 'base' recipe)")
     try:
         return [Stage(**{**entry, "overrides": tuple(entry["overrides"])}) for entry in stages]
     except (TypeError, KeyError) as error:
         raise ValueError(f"recipe {path}: each stage needs name, overrides and seconds_per_step ({error})") from None
 
 
+def _derived_stages(path: Path, raw: dict) -> list[Stage]:
+    """The stages of ``raw["base"]`` (a recipe beside ``path``) with ``raw["overrides"]`` appended to each and
+    ``raw["seconds_per_step"][stage name]`` replacing the base's time per step."""
+    extra, timing = raw.get("overrides") or [], raw.get("seconds_per_step") or {}
+    if not isinstance(extra, list) or not isinstance(timing, dict):
+        raise ValueError(f"recipe {path}: 'overrides' must be a list and 'seconds_per_step' a mapping by stage name")
+    base = load_recipe(recipe_file(str(raw["base"]), path.parent.parent))
+    unknown = sorted(set(timing) - {stage.name for stage in base})
+    if unknown:
+        raise ValueError(f"recipe {path}: seconds_per_step names {unknown[0]!r}, not a stage of {raw['base']!r}")
+    return [dataclasses.replace(stage, overrides=stage.overrides + tuple(extra),
+                                seconds_per_step=float(timing.get(stage.name, stage.seconds_per_step))) for stage in base]
+
+
 def recipe_name(cfg: DictConfig, choices: dict) -> str | None:
-    """The recipe a job runs: ``cfg.recipe`` by name; ``auto`` (the default) picks ``uraft`` for
-    ``model=uraft`` chosen without an experiment, and none otherwise; ``null``: none (this job alone)."""
+    """The recipe a job runs: ``cfg.recipe`` by name; ``auto`` (the default) picks the model's own recipe
+    (:data:`RECIPES`) for a model chosen without an experiment, and none otherwise; ``null``: none (this job alone)."""
     name = cfg.get("recipe")
     if name == "auto":
-        return "uraft" if choices.get("model") == "uraft" and choices.get("experiment") is None else None
+        return RECIPES.get(choices.get("model")) if choices.get("experiment") is None else None
     return name
 
 
