@@ -1,4 +1,5 @@
 # python eval.py task=registration [data.root=DIR] [ckpt_path=...]
+# python eval.py task=respiratory|needle [video.root=DIR] [ckpt_path=...]   (the video applications, below)
 defaults:
   - data: palpation_pairs
   - model@methods.identity: identity
@@ -14,6 +15,8 @@ defaults:
   - model@methods.demons_by_criterion: demons
   - model@methods.classical_chain_by_epe: classical_chain
   - model@methods.classical_chain_by_criterion: classical_chain
+  - dataset@video.datasets.respiratory: respiratory   # the simulator settings of the default video test sets
+  - dataset@video.datasets.needle: needle
   - loss: none
   - trainer: cpu
   - logger: csv
@@ -24,7 +27,7 @@ defaults:
   - _self_   # last: the values below override the groups'
 
 task_name: eval
-task: registration   # which experiment's table to write
+task: registration   # which experiment's table to write: registration | respiratory | needle
 ckpt_path: null      # trained U-RAFT checkpoint(s): a path or [a.ckpt, b.ckpt]; each adds a row per pair set
 ckpt_num_iters: null   # RAFT update iterations at test; null = as trained (more did not help on the phantom)
 seed: 12345
@@ -56,3 +59,21 @@ methods:
         - {_target_: usflow.baselines.DISRegistrar, preset: medium}
         - {_target_: usflow.baselines.DISRegistrar, preset: medium, finest_scale: 0, variational_alpha: 10.0}
         - {_target_: usflow.baselines.VariationalRefinementRegistrar, alpha: 5.0, delta: 5.0, gamma: 10.0, iterations: 5}
+
+# task=respiratory | task=needle: force-free video datasets (python generate.py dataset=respiratory|needle ...)
+video:
+  root: null          # the dataset; null: the default fresh test set of the task's kind, simulated on first use
+  split: test
+  max_sequences: null
+  n_locations: {respiratory: 6, needle: 12}   # the default fresh test sets (root=null), with image_size and datasets
+  image_size: 256
+  # configured methods (above) to run; every ckpt_path network or pipeline is added. The tuned settings were
+  # chosen on the palpation validation locations (no choice is made on these videos).
+  rows: [identity, farneback, farneback_by_criterion, dis, dis_by_criterion]
+respiratory:
+  warm_start: true        # each frame starts from the previous frame's flow (methods that take one)
+  measure_with: farneback # re-registers the compensated frames to the first (the same registrar for every row)
+  band_bpm: [4.0, 60.0]   # where the spectrum's peak is searched
+  write_video: true       # first sequence: an mp4 and an image strip of the compensation per method
+needle:
+  gap: 5                  # frames between the annotated frame and the target frame (as the thesis)

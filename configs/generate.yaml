@@ -1,7 +1,7 @@
-# python generate.py dataset=palpation|scanning out_dir=DIR [n_sequences=N] [image_size=256] [seed=S]
+# python generate.py dataset=palpation|scanning|respiratory|needle out_dir=DIR [n_sequences=N] [image_size=256] [seed=S]
 #   train and val splits of data seed S (n_sequences ≥ one per split); for a test split of your own:
 #   'splits={train: 0.7, val: 0.1, test: 0.2}'
-# python generate.py dataset=palpation|scanning out_dir=DIR fresh_test=true [n_locations=24] [image_size=256]
+# python generate.py dataset=palpation|scanning|respiratory|needle out_dir=DIR fresh_test=true [n_locations=24] [image_size=256]
 #   the fresh test set: a single test split of reserved locations, the same for every seed (seed is not used)
 defaults:
   - _self_

@@ -17,15 +17,20 @@ from usflow.eval.tables import DIFFERENCE_COLUMNS, difference_rows, summarise, w
 from usflow.registration import load_registrar, read_checkpoint
 from usflow.tasks.registration import RegistrationTask
 
-TASKS = ("registration",)
+TASKS = ("registration", "respiratory", "needle")
 
 
 def evaluate(cfg: DictConfig) -> list[dict]:
     """Test each method of ``cfg.methods`` on ``cfg.data``'s test sets; write ``<task>.md/.csv`` and
-    ``<task>_differences.md/.csv`` (:func:`write_results`); return the first table's rows."""
+    ``<task>_differences.md/.csv`` (:func:`write_results`); return the first table's rows. ``task=respiratory`` and
+    ``task=needle`` run the video applications instead (:mod:`usflow.cli.applications`)."""
     if cfg.task not in TASKS:
         raise ValueError(f"task={cfg.task!r}: expected one of {', '.join(TASKS)}")
     L.seed_everything(cfg.seed, workers=True)
+    if cfg.task != "registration":
+        from usflow.cli.applications import evaluate_needle, evaluate_respiratory
+
+        return (evaluate_respiratory if cfg.task == "respiratory" else evaluate_needle)(cfg)
     out_dir = Path(cfg.paths.output_dir)
     datamodule = instantiate(cfg.data)
     tasks = [instantiate(cfg.methods[name]) for name in chosen_rows(cfg)]

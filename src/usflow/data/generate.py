@@ -23,12 +23,15 @@ from pathlib import Path
 
 from tqdm.auto import tqdm
 
-from usflow.data.format import DatasetInfo, read_dataset_info, write_dataset_info, write_sequence
-from usflow.sim import SIMULATOR_VERSION, PhantomConfig, simulate_palpation, simulate_scanning
+from usflow.data.format import FORCE_FREE_KINDS, FORCE_INDEXED_KINDS, DatasetInfo, read_dataset_info, write_dataset_info, write_sequence
+from usflow.sim import (SIMULATOR_VERSION, PhantomConfig, simulate_needle, simulate_palpation, simulate_respiratory,
+                        simulate_scanning)
 
 log = logging.getLogger(__name__)
 
-KINDS = ("palpation", "scanning")
+SIMULATE = {"palpation": simulate_palpation, "scanning": simulate_scanning, "respiratory": simulate_respiratory,
+            "needle": simulate_needle}
+KINDS = FORCE_INDEXED_KINDS + FORCE_FREE_KINDS
 GENERATOR_NAME = "usflow.sim"
 SEED_STRIDE = 100003  # simulator seeds per data seed
 FRESH_TEST_SEED_BASE = 1_000_000_000  # simulator seeds from here on are reserved for the fresh test set
@@ -190,6 +193,51 @@ def _write_or_reuse(out_dir: Path, plan: _Plan, *, reuse: bool, progress: bool) 
     return _write(out_dir, plan, progress=progress)
 
 
+def _write_force_sequence(seq_dir: Path, sequence) -> None:
+    """A palpation or scan (:class:`usflow.sim.SimSequence`): frames, forces, poses, masks and flows."""
+    frames = sequence.frames
+    write_sequence(
+        seq_dir,
+        [f.image for f in frames],
+        [float(f.force_n) for f in frames],
+        time_s=[float(f.time_s) for f in frames],
+        probe_x_mm=[float(f.probe_x_mm) for f in frames],
+        masks=[f.mask for f in frames],
+        flows=[f.flow for f in frames],
+    )
+
+
+def _write_video_sequence(seq_dir: Path, sequence) -> None:
+    """A force-free video (respiratory or needle): frames, times, flows (NaN where undefined), the needle's
+    tips and shafts, masks when the frames have them, and the sequence's facts in sequence.json."""
+    frames = sequence.frames
+    needle = sequence.kind == "needle"
+    write_sequence(
+        seq_dir,
+        [f.image for f in frames],
+        None,
+        time_s=[float(f.time_s) for f in frames],
+        masks=[f.mask for f in frames] if all(f.mask is not None for f in frames) else None,
+        flows=[f.flow for f in frames],
+        needle_tips=sequence.tips if needle else None,
+        needle_shafts=sequence.shafts if needle else None,
+        attributes=sequence_attributes(sequence),
+    )
+
+
+def sequence_attributes(sequence) -> dict:
+    """sequence.json of a simulated video: the facts an evaluation compares with (the true breathing rate, the
+    needle's curvature class) and the simulator seed."""
+    if sequence.kind == "respiratory":
+        facts = {"rate_bpm": sequence.rate_bpm, "frame_rate_hz": sequence.frame_rate_hz, "view": sequence.view,
+                 "pleura_depth_px": sequence.pleura_depth_px}
+    else:
+        facts = {"curvature": sequence.curvature, "radius_mm": sequence.radius_mm, "angle_deg": sequence.angle_deg,
+                 "frame_rate_hz": sequence.frame_rate_hz}
+    return {"kind": sequence.kind, "seed": int(sequence.seed),
+            **{k: (float(v) if isinstance(v, (int, float)) else v) for k, v in facts.items()}}
+
+
 def _check_reusable(root: Path, plan: _Plan) -> None:
     """Refuse (one line) a dataset in ``root`` that is not the one ``plan`` would write; never delete it."""
     info = read_dataset_info(root)
@@ -208,24 +256,16 @@ def _check_reusable(root: Path, plan: _Plan) -> None:
 def _write(out_dir: Path, plan: _Plan, *, progress: bool) -> Path:
     """Simulate ``plan`` into ``<out_dir>.partial``, renamed to ``out_dir`` when complete (an interrupted
     run never leaves a half dataset that looks whole)."""
-    simulate = simulate_palpation if plan.kind == "palpation" else simulate_scanning
     config = PhantomConfig(image_size=plan.image_size)
     partial = out_dir.with_name(out_dir.name + ".partial")
     shutil.rmtree(partial, ignore_errors=True)
-    info = DatasetInfo((plan.image_size, plan.image_size), config.pixel_spacing_mm, _generator(plan, config))
+    info = DatasetInfo((plan.image_size, plan.image_size), config.pixel_spacing_mm, _generator(plan, config), kind=plan.kind)
     write_dataset_info(partial, info)
     bar = tqdm(plan.sequences, desc=f"simulating {out_dir.name}", unit="seq", disable=not progress)
     for split, name, seed in bar:
-        frames = simulate(seed, config, **plan.sequence_kwargs).frames
-        write_sequence(
-            partial / split / name,
-            [f.image for f in frames],
-            [float(f.force_n) for f in frames],
-            time_s=[float(f.time_s) for f in frames],
-            probe_x_mm=[float(f.probe_x_mm) for f in frames],
-            masks=[f.mask for f in frames],
-            flows=[f.flow for f in frames],
-        )
+        sequence = SIMULATE[plan.kind](seed, config, **plan.sequence_kwargs)
+        write = _write_video_sequence if plan.kind in FORCE_FREE_KINDS else _write_force_sequence
+        write(partial / split / name, sequence)
     if out_dir.exists():
         out_dir.rmdir()  # empty, checked by the caller
     partial.rename(out_dir)

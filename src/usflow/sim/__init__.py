@@ -8,7 +8,10 @@ frames with masks and ground-truth flow (:mod:`~usflow.sim.scene`) and the thesi
 """
 
 from usflow.sim.config import SIMULATOR_VERSION, PhantomConfig
+from usflow.sim.needle import CURVATURES, NeedleSequence, simulate_needle
+from usflow.sim.respiratory import RespiratorySequence, simulate_respiratory
 from usflow.sim.scene import PhantomScene, SimFrame
 from usflow.sim.sequences import SimSequence, simulate_palpation, simulate_scanning
 
-__all__ = ["SIMULATOR_VERSION", "PhantomConfig", "PhantomScene", "SimFrame", "SimSequence", "simulate_palpation", "simulate_scanning"]
+__all__ = ["SIMULATOR_VERSION", "PhantomConfig", "PhantomScene", "SimFrame", "SimSequence", "simulate_palpation", "simulate_scanning",
+           "CURVATURES", "NeedleSequence", "simulate_needle", "RespiratorySequence", "simulate_respiratory"]
