@@ -4,6 +4,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 from usflow.cli.common import compose_config
 from usflow.cli.evaluate import evaluate
@@ -66,3 +67,28 @@ def test_needle_table_with_warm_start_rows_and_curvature_groups(needle_set, tmp_
 def test_video_tasks_refuse_a_dataset_of_another_kind(needle_set, tmp_path):
     with pytest.raises(DatasetFormatError, match=r"dataset\.json: kind is 'needle'; task=respiratory needs a respiratory dataset"):
         _eval(["task=respiratory", f"video.root={needle_set}", "video.rows=[identity]"], tmp_path / "x")
+
+
+def test_uraft_fine_tunes_on_needle_pairs_by_frame_gap(tmp_path):
+    from usflow.cli.train import train
+    from usflow.data.datasets import ForcePairDataset, PairSpec
+    from usflow.data.format import read_dataset
+    from usflow.data.generate import generate_dataset
+
+    root = generate_dataset(tmp_path / "needles", kind="needle", n_sequences=4, image_size=64,
+                            sequence_kwargs={"n_frames": 8}, progress=False)
+    pairs = ForcePairDataset(read_dataset(root).split("train"), PairSpec(frame_gap=5))
+    assert pairs.pairs[:3] == [(0, 5, 0), (0, 6, 1), (0, 7, 2)]  # (sequence, reference = t + 5, deformed = t)
+    assert torch.isnan(pairs[0]["force_reference"]) and pairs[0]["flow"].shape == (2, 64, 64)
+    overrides = ["experiment=uraft_needle", f"data.root={root}", "data.test_root=null", "trainer.max_steps=2",
+                 "trainer.val_check_interval=1", "test=false", "data.batch_size=2", "data.train_crop=64",
+                 "model.net.num_iters=1", "logger=csv", "data.train_fraction=0.5"]
+    cfg = compose_config(CONFIGS, "train", overrides, tmp_path / "ft")
+    assert cfg.model.net.pretrained.endswith("weights/uraft.pt") and cfg.data.train_pairs.frame_gap == 5
+    metrics = train(cfg)
+    assert np.isfinite(metrics["val/ssim"])
+    from usflow.data.datamodules import RegistrationDataModule
+
+    assert len(RegistrationDataModule(str(root), train_fraction=0.1).split_sequences("train")) == 1  # at least one
+    with pytest.raises(ValueError, match=r"train_fraction: expected a fraction in \(0, 1\], got 0"):
+        RegistrationDataModule(str(root), train_fraction=0)

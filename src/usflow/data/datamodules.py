@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import logging
 from abc import ABC, abstractmethod
 from pathlib import Path
@@ -45,8 +47,9 @@ class UltrasoundDataModule(L.LightningDataModule, ABC):
       locations of the same kind, size and sequence kwargs, one set for every data seed, simulated once
       (:func:`~usflow.data.generate.generate_fresh_test_set`); or from ``test_root`` when set.
 
-    The data ``seed`` fixes the benchmark's data; the training seed (``train.py seed=``) does not touch it.
-    Every choice (hyper-parameters, checkpoints, stages) is made on the val split; the test split, the fresh
+    ``train_fraction``: train on the first fraction of the train split's sequences (e.g. 0.1: fine-tuning on a
+    tenth of a task's videos). The data ``seed`` fixes the benchmark's data; the training seed (``train.py seed=``)
+    does not touch it. Every choice (hyper-parameters, checkpoints, stages) is made on the val split; the test split, the fresh
     test set above all, is only reported, never used for a choice.
     """
 
@@ -63,11 +66,15 @@ class UltrasoundDataModule(L.LightningDataModule, ABC):
         test_root: str | None = None,
         batch_size: int = 4,
         num_workers: int = 0,
+        train_fraction: float = 1.0,
     ):
         super().__init__()
         default_dataset = _plain(default_dataset or {})
         if "seed" in default_dataset:
             raise ValueError("default_dataset: has a 'seed'; set the data seed with seed= (data.seed) instead")
+        if not 0.0 < train_fraction <= 1.0:
+            raise ValueError(f"train_fraction: expected a fraction in (0, 1], got {train_fraction}")
+        self.train_fraction = float(train_fraction)
         self.root = root
         self.test_root = test_root
         self.default_dataset = {**default_dataset, "seed": seed}
@@ -114,9 +121,13 @@ class UltrasoundDataModule(L.LightningDataModule, ABC):
                             "generate.py fresh_test=true)", self.test_data_root)
 
     def split_sequences(self, split: str) -> list[SequenceInfo]:
-        """The sequences of ``split`` ("train", "val", "test"), each from its own folder (see the class)."""
+        """The sequences of ``split`` ("train", "val", "test"), each from its own folder (see the class); of
+        "train", the first ``train_fraction`` of them (at least one)."""
         self.setup()
-        return (self.test_dataset if split == "test" else self.dataset).split(split)
+        sequences = (self.test_dataset if split == "test" else self.dataset).split(split)
+        if split == "train":
+            sequences = sequences[: max(1, math.ceil(self.train_fraction * len(sequences)))]
+        return sequences
 
     def split_dataset(self, split: str) -> Dataset:
         """The dataset of ``split`` ("train", "val", "test"), built once."""

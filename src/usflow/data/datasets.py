@@ -30,13 +30,18 @@ class PairSpec:
     ``reference_force_n``: the reference is the frame nearest this force (within ``tolerance_n``).
     ``deformed_force_n``: a force (nearest frame within tolerance) or ``[low, high]`` (every frame in
     the range, one pair each).
+    ``frame_gap``: instead of forces, every row ``t`` as the deformed frame with row ``t + frame_gap`` as its
+    reference (videos without probe force, e.g. needle insertions: the reference is the later frame).
     """
 
     reference_force_n: float = 2.0
     deformed_force_n: float | tuple[float, float] = 10.0
     tolerance_n: float = 1.0
+    frame_gap: int | None = None
 
     def __post_init__(self):
+        if self.frame_gap is not None and not (isinstance(self.frame_gap, int) and self.frame_gap >= 1):
+            raise ValueError(f"frame_gap: expected an int >= 1 (or null: pairs by force), got {self.frame_gap!r}")
         target = self.deformed_force_n
         if isinstance(target, Sequence) and not (len(target) == 2 and target[0] <= target[1]):
             raise ValueError(f"deformed_force_n: expected a force or [low, high] with low <= high, got {target!r}")
@@ -51,6 +56,8 @@ def _nearest(forces: np.ndarray, target: float, tolerance: float) -> int | None:
 
 def select_pairs(sequence: SequenceInfo, spec: PairSpec) -> list[tuple[int, int]]:
     """Row indices ``(reference, deformed)`` of the pairs ``spec`` picks in one sequence (may be empty)."""
+    if spec.frame_gap is not None:
+        return [(t + spec.frame_gap, t) for t in range(len(sequence) - spec.frame_gap)]
     forces = sequence.require_forces()
     ref = _nearest(forces, spec.reference_force_n, spec.tolerance_n)
     if ref is None:
@@ -83,7 +90,7 @@ def crop_item(item: dict, top: int, left: int, size: int) -> dict:
 
 
 class ForcePairDataset(Dataset):
-    """Registration pairs across sequences.
+    """Registration pairs across sequences, by force (or by frame gap in videos without force: :class:`PairSpec`).
 
     Each item: ``reference``, ``deformed`` ``(1, H, W)``; ``force_reference``, ``force_deformed``
     (newtons); ``sequence`` (name); when every sequence has them, ``mask_reference``,
@@ -111,6 +118,8 @@ class ForcePairDataset(Dataset):
         if crop_size is not None:
             check_crop_size(crop_size, sequences[0].load_image(0).shape)
         self.pairs = [(s, r, d) for s, seq in enumerate(sequences) for r, d in select_pairs(seq, spec)]
+        if not self.pairs and spec.frame_gap is not None:
+            raise ValueError(f"frame_gap={spec.frame_gap}: no sequence of {len(sequences)} has more frames than that")
         if not self.pairs:
             forces = sorted({round(float(f), 1) for seq in sequences for f in seq.force_n})
             raise ValueError(
@@ -139,8 +148,8 @@ class ForcePairDataset(Dataset):
         item = {
             "reference": torch.from_numpy(seq.load_image(r))[None],
             "deformed": torch.from_numpy(seq.load_image(d))[None],
-            "force_reference": torch.tensor(seq.force_n[r], dtype=torch.float32),
-            "force_deformed": torch.tensor(seq.force_n[d], dtype=torch.float32),
+            "force_reference": _force(seq, r),
+            "force_deformed": _force(seq, d),
             "sequence": seq.name,
         }
         if self.feature_radius:
@@ -192,6 +201,11 @@ class RandomPairSwap(Dataset):
                 if a in item and b in item:
                     item[a], item[b] = item[b], item[a]
         return item
+
+
+def _force(seq: SequenceInfo, row: int) -> torch.Tensor:
+    """The probe force of a row (NaN for a force-free sequence: pairs by frame gap)."""
+    return torch.tensor(float("nan") if seq.force_n is None else seq.force_n[row], dtype=torch.float32)
 
 
 class ForceSequenceDataset(Dataset):
