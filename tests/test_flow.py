@@ -125,3 +125,10 @@ def test_flow_colors_share_one_scale():
     assert alone.shape == (4, 4, 3)
     # alone, the flow is the saturated maximum; next to a 10x larger flow it is paler (closer to white)
     assert with_big.astype(int).sum() > alone.astype(int).sum()
+
+
+def test_undefined_ground_truth_is_drawn_black():
+    flow = np.ones((8, 8, 2), np.float32)
+    flow[2:4, 2:4] = np.nan  # e.g. under a needle shaft
+    img = flow_to_color(flow)
+    assert (img[2:4, 2:4] == 0).all() and (img[5:, 5:] > 0).any() and img.dtype == np.uint8

@@ -194,13 +194,16 @@ def flow_to_color(*flows) -> np.ndarray | tuple[np.ndarray, ...]:
     """Colour images ``(H, W, 3)`` uint8 of flows (torchvision's ``flow_to_image`` colour wheel).
 
     Several flows (numpy ``(H, W, 2)`` or torch ``(2, H, W)``) share one normalisation, so their
-    colours compare; one flow gives one image, several a tuple.
+    colours compare; one flow gives one image, several a tuple. Undefined (NaN) ground truth is drawn black.
     """
     from torchvision.utils import flow_to_image
 
     tensors = [flow_to_torch(f) if isinstance(f, np.ndarray) else f.detach().float().cpu() for f in flows]
     widths = [t.shape[-1] for t in tensors]
-    joint = flow_to_image(torch.cat(tensors, dim=-1)).permute(1, 2, 0).numpy()
+    joint_flow = torch.cat(tensors, dim=-1)
+    undefined = joint_flow.isnan().any(dim=0).numpy()
+    joint = flow_to_image(torch.nan_to_num(joint_flow)).permute(1, 2, 0).numpy()
+    joint[undefined] = 0
     images = tuple(np.split(joint, np.cumsum(widths)[:-1], axis=1))
     return images[0] if len(images) == 1 else images
 

@@ -61,3 +61,11 @@ def test_zncc_eq_3_11():
     assert zncc(a, b, mask) == pytest.approx(1.0) and zncc(a, b) < 0.9
     with pytest.raises(ValueError, match="one shape"):
         zncc(a, a[:-1])
+
+
+def test_end_point_error_leaves_out_undefined_ground_truth():
+    gt = torch.zeros(1, 2, 4, 4)
+    gt[:, :, :2] = float("nan")  # undefined (a needle shaft, below the pleura)
+    flow = torch.ones(1, 2, 4, 4)
+    assert torch.allclose(end_point_error(flow, gt), torch.tensor([2 ** 0.5]))
+    assert torch.isnan(end_point_error(flow, torch.full_like(gt, float("nan")))).all()

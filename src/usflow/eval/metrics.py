@@ -24,11 +24,13 @@ def ssim(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
 
 
 def end_point_error(flow: torch.Tensor, gt: torch.Tensor, region: torch.Tensor | None = None) -> torch.Tensor:
-    """Mean ‖flow − gt‖ per pair over ``region`` ``(B, H, W)`` bool (all pixels if None); NaN if empty."""
+    """Mean ‖flow − gt‖ per pair over ``region`` ``(B, H, W)`` bool (all pixels if None) where the ground truth
+    is defined (not NaN); NaN if that is empty."""
     err = torch.linalg.vector_norm(flow - gt, dim=1)
     region = torch.ones_like(err, dtype=torch.bool) if region is None else region
+    region = region & err.isfinite()
     count = region.sum(dim=(1, 2))
-    total = (err * region).sum(dim=(1, 2))
+    total = torch.where(region, err, torch.zeros_like(err)).sum(dim=(1, 2))
     return torch.where(count > 0, total / count.clamp(min=1), torch.full_like(total, float("nan")))
 
 
