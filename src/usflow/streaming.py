@@ -19,7 +19,7 @@ from usflow.baselines.base import Registrar
 from usflow.flow import flow_to_numpy
 from usflow.registration import as_unit_float, registrar_for
 
-__all__ = ["StreamingRegistrar", "register_sequence"]
+__all__ = ["StreamingRegistrar", "register_sequence", "image_batch", "takes_warm_start"]
 
 
 def takes_warm_start(registrar: Registrar) -> bool:
@@ -54,7 +54,7 @@ class StreamingRegistrar:
     def reset(self, fixed: np.ndarray | None = None) -> None:
         """Forget the previous flow; with ``fixed``, register to that frame from now on."""
         if fixed is not None:
-            self._fixed = _as_batch(fixed, "fixed")
+            self._fixed = image_batch(fixed, "fixed")
             encode = getattr(self.registrar, "encode", None)
             with torch.no_grad():
                 self._features = encode(self._fixed) if encode is not None else None
@@ -62,7 +62,7 @@ class StreamingRegistrar:
 
     @torch.no_grad()
     def __call__(self, frame: np.ndarray) -> np.ndarray:
-        moving = _as_batch(frame, "frame")
+        moving = image_batch(frame, "frame")
         if moving.shape != self._fixed.shape:
             raise ValueError(f"frame: expected the fixed frame's shape {tuple(self._fixed.shape[-2:])}, "
                              f"got {tuple(moving.shape[-2:])}")
@@ -79,7 +79,7 @@ class StreamingRegistrar:
         return flow_to_numpy(flow[0]).astype(np.float32)
 
 
-def _as_batch(image: np.ndarray, name: str) -> torch.Tensor:
+def image_batch(image: np.ndarray, name: str = "image") -> torch.Tensor:
     """``(H, W)`` uint8 or [0, 1] float → ``(1, 1, H, W)`` float32."""
     return torch.from_numpy(as_unit_float(np.asarray(image)[None], name))[:, None]
 

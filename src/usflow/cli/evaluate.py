@@ -37,7 +37,7 @@ def evaluate(cfg: DictConfig) -> list[dict]:
     datamodule.setup()
     version = recorded_simulator_version(datamodule.test_dataset.info)
     tasks += [checkpoint_task(path, num_iters=cfg.get("ckpt_num_iters"), simulator_version=version)
-              for path in _as_list(cfg.get("ckpt_path"))]
+              for path in as_list(cfg.get("ckpt_path"))]
     results = {}  # method → pair set → metric → per-pair values
     for task in tasks:
         log.info("evaluating %s", task.name)
@@ -112,7 +112,7 @@ def checkpoint_task(path: str, *, num_iters: int | None = None, simulator_versio
     return RegistrationTask(load_registrar(path, num_iters=num_iters), name=name)
 
 
-def _as_list(value) -> list[str]:
+def as_list(value) -> list[str]:
     if value is None:
         return []
     return [str(value)] if isinstance(value, (str, Path)) else [str(v) for v in value]

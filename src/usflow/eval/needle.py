@@ -16,7 +16,7 @@ from scipy.ndimage import map_coordinates
 
 from usflow.baselines.base import Registrar
 from usflow.flow import flow_to_numpy
-from usflow.streaming import takes_warm_start
+from usflow.streaming import image_batch, takes_warm_start
 
 __all__ = ["propagate_points", "tip_pairs", "needle_tip_errors"]
 
@@ -49,13 +49,12 @@ def needle_tip_errors(frames: np.ndarray, tips: np.ndarray, registrar: Registrar
     if warm_start and not takes_warm_start(registrar):
         raise ValueError(f"warm_start: {type(registrar).__name__} takes no flow_init")
     registrar = registrar.eval()
-    as_batch = lambda image: torch.from_numpy(np.asarray(image, np.float32) / 255.0)[None, None]  # noqa: E731
     out = {"frame": [], "nte": [], "nte_unregistered": [], "seconds": []}
     previous: tuple[int, torch.Tensor] | None = None
     for t in tip_pairs(tips, gap):
         kwargs = {"flow_init": previous[1]} if warm_start and previous is not None and previous[0] == t - 1 else {}
         start = time.perf_counter()
-        flow = registrar(as_batch(frames[t]), as_batch(frames[t + gap]), **kwargs)
+        flow = registrar(image_batch(frames[t]), image_batch(frames[t + gap]), **kwargs)
         out["seconds"].append(time.perf_counter() - start)
         previous = (t, flow)
         moved = propagate_points(tips[t], flow_to_numpy(flow[0]))[0]
