@@ -1,5 +1,6 @@
 # python eval.py task=registration [data.root=DIR] [ckpt_path=...]
 # python eval.py task=respiratory|needle [video.root=DIR] [ckpt_path=...]   (the video applications, below)
+# python eval.py task=synthesis [synthesis.checkpoint=PHYUGEN.ckpt] [synthesis.data.root=DIR]   (K_const / K_var)
 defaults:
   - data: palpation_pairs
   - model@methods.identity: identity
@@ -17,6 +18,7 @@ defaults:
   - model@methods.classical_chain_by_criterion: classical_chain
   - dataset@video.datasets.respiratory: respiratory   # the simulator settings of the default video test sets
   - dataset@video.datasets.needle: needle
+  - data@synthesis.data: palpation_sequences   # task=synthesis: test locations and the registrar of K_const
   - loss: none
   - trainer: cpu
   - logger: csv
@@ -27,7 +29,7 @@ defaults:
   - _self_   # last: the values below override the groups'
 
 task_name: eval
-task: registration   # which experiment's table to write: registration | respiratory | needle
+task: registration   # which experiment's table to write: registration | respiratory | needle | synthesis
 ckpt_path: null      # trained U-RAFT checkpoint(s): a path or [a.ckpt, b.ckpt]; each adds a row per pair set
 ckpt_num_iters: null   # RAFT update iterations at test; null = as trained (more did not help on the phantom)
 seed: 12345
@@ -77,3 +79,12 @@ respiratory:
   write_video: true       # first sequence: an mp4 and an image strip of the compensation per method
 needle:
   gap: 5                  # frames between the annotated frame and the target frame (as the thesis)
+
+# task=synthesis: images and masks at each force from every test location's 2 N / 10 N pair (thesis Section 5.3.1)
+synthesis:
+  checkpoint: null       # a trained Phy-UGen (train.py model=phyugen): adds the K_var rows
+  split: test            # the fresh test locations of the phantom default (or synthesis.data.root's test split)
+  forces: [2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22]   # columns: each location's frame nearest each force ...
+  tolerance_n: 1.0       # ... within this
+  highlight_n: [16, 22]  # the tables' last column: the mean over these forces (the thesis's K_var finding)
+  example_forces: [2, 6, 10, 14, 18, 22]   # the example grid (Fig 5.7)

@@ -3,6 +3,8 @@
 #   'splits={train: 0.7, val: 0.1, test: 0.2}'
 # python generate.py dataset=palpation|scanning|respiratory|needle out_dir=DIR fresh_test=true [n_locations=24] [image_size=256]
 #   the fresh test set: a single test split of reserved locations, the same for every seed (seed is not used)
+# python generate.py dataset=synthetic_kconst|synthetic_kvar out_dir=DIR [source=DIR] [checkpoint=PHYUGEN.ckpt]
+#   synthetic images and masks at new forces from every 2 N / 10 N pair of the source (configs/dataset/synthetic_*.yaml)
 defaults:
   - _self_
   - dataset: palpation
@@ -17,3 +19,5 @@ image_size: 256
 seed: 0             # data seed: sequence i is simulator seed seed * 100003 + i
 splits: {train: 0.7, val: 0.3}
 n_locations: 24     # fresh_test=true: how many reserved locations
+source: null        # dataset=synthetic_*: the source dataset (null: the phantom default of data seed 0, simulated if absent)
+checkpoint: null    # dataset=synthetic_kvar: the trained Phy-UGen

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from usflow.data.datamodules import ForceSequenceDataModule, RegistrationDataModule, SegmentationDataModule
+from usflow.data.datamodules import RegistrationDataModule, SegmentationDataModule
 from usflow.data.datasets import ForcePairDataset, ForceSequenceDataset, PairSpec, SegmentationDataset, select_pairs
 from usflow.data.format import read_dataset
 from usflow.flow import flow_to_numpy, warp
@@ -77,9 +77,7 @@ def test_registration_datamodule_loaders(tiny_dataset):
     assert float(next(iter(loaders[1]))["force_deformed"][0]) == 12.0
 
 
-def test_other_datamodules(tiny_dataset):
-    seq_dm = ForceSequenceDataModule(str(tiny_dataset), train_window={"length": 4}, eval_window={"length": 4})
-    assert next(iter(seq_dm.val_dataloader()))["images"].shape[1:] == (4, 1, 64, 64)
+def test_segmentation_datamodule(tiny_dataset):
     seg_dm = SegmentationDataModule(str(tiny_dataset), batch_size=3)
     assert next(iter(seg_dm.train_dataloader()))["mask"].shape == (3, 64, 64)
 

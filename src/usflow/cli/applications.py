@@ -173,7 +173,7 @@ def _write_compensation_media(out_dir: Path, seq: SequenceInfo, name: str, frame
     safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in name)
     panels = {"original": frames, f"compensated ({name})": compensated}
     write_side_by_side_video(panels, out_dir / f"respiratory_{seq.name}_{safe}.mp4", fps=fps)
-    image_strip(panels, np.arange(len(frames)) / fps, out_dir / f"respiratory_{seq.name}_{safe}_strip.png")
+    image_strip(panels, [f"{t:.1f} s" for t in np.arange(len(frames)) / fps], out_dir / f"respiratory_{seq.name}_{safe}_strip.png")
 
 
 # ------------------------------------------------------------------------------------------------ needle

@@ -1,23 +1,30 @@
 """``python generate.py dataset=palpation out_dir=DIR ...``: write a phantom dataset, or (``fresh_test=true``)
-the fresh test set of reserved locations."""
+the fresh test set of reserved locations; ``dataset=synthetic_kconst|synthetic_kvar``: synthetic images at new
+forces from a source dataset's 2 N / 10 N pairs."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
+from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from usflow.data.generate import generate_dataset, generate_fresh_test_set
+from usflow.data.generate import default_dataset_name, generate_dataset, generate_fresh_test_set
+
+SYNTHETIC = ("synthetic_kconst", "synthetic_kvar")
 
 
 def generate(cfg: DictConfig):
     """Simulate and write the dataset ``cfg`` describes; return its folder."""
-    sequence_kwargs = OmegaConf.to_container(cfg.dataset.sequence_kwargs)
-    if cfg.fresh_test:
+    if cfg.dataset.kind in SYNTHETIC:
+        out = _synthetic(cfg)
+    elif cfg.fresh_test:
         out = generate_fresh_test_set(
             cfg.out_dir,
             kind=cfg.dataset.kind,
             n_locations=cfg.n_locations,
             image_size=cfg.image_size,
-            sequence_kwargs=sequence_kwargs,
+            sequence_kwargs=OmegaConf.to_container(cfg.dataset.sequence_kwargs),
         )
     else:
         out = generate_dataset(
@@ -27,7 +34,29 @@ def generate(cfg: DictConfig):
             image_size=cfg.image_size,
             seed=cfg.seed,
             splits=OmegaConf.to_container(cfg.splits),
-            sequence_kwargs=sequence_kwargs,
+            sequence_kwargs=OmegaConf.to_container(cfg.dataset.sequence_kwargs),
         )
     print(f"dataset written to: {out}")
     return out
+
+
+def _synthetic(cfg: DictConfig) -> Path:
+    """K_const or K_var images of ``cfg.source`` (:func:`usflow.data.synthetic_export.export_synthetic`)."""
+    from usflow.data.synthetic_export import export_synthetic
+    from usflow.synthesis import ConstantStiffness
+    from usflow.synthesis.variable_stiffness import load_variable_stiffness
+
+    settings = cfg.dataset
+    if settings.kind == "synthetic_kvar":
+        if not cfg.checkpoint:
+            raise ValueError("checkpoint: dataset=synthetic_kvar needs a trained Phy-UGen (checkpoint=PATH, "
+                             "python train.py model=phyugen)")
+        generator, record = load_variable_stiffness(cfg.checkpoint), {"checkpoint": str(Path(cfg.checkpoint).resolve())}
+    else:
+        generator, record = ConstantStiffness(), {}
+    source = cfg.source
+    if source is None:
+        source = generate_dataset(Path(cfg.paths.data_dir) / default_dataset_name(), reuse=True)
+    return export_synthetic(cfg.out_dir, source, generator, instantiate(settings.registrar),
+                            splits=list(settings.splits), forces=list(settings.forces), image_size=settings.image_size,
+                            pair=OmegaConf.to_container(settings.pair), record=record)

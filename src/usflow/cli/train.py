@@ -9,7 +9,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from usflow.cli.common import build_trainer, log
-from usflow.eval.tables import summarise, write_tables
+from usflow.eval.tables import REGISTRATION_COLUMNS, summarise, write_tables
 
 
 def train(cfg: DictConfig) -> dict[str, float]:
@@ -24,7 +24,7 @@ def train(cfg: DictConfig) -> dict[str, float]:
 
     trained = False
     if cfg.get("train"):
-        if task.net.trainable:
+        if any(p.requires_grad for p in task.parameters()):
             trainer.fit(task, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"))
             trained = True
         else:
@@ -36,7 +36,8 @@ def train(cfg: DictConfig) -> dict[str, float]:
         best = getattr(trainer.checkpoint_callback, "best_model_path", "") if trained else ""
         trainer.test(task, datamodule=datamodule, ckpt_path=best or None, verbose=False)
         metrics.update({k: float(v) for k, v in trainer.callback_metrics.items()})
-        md, csv = write_tables(summarise(task.name, task.test_results), out_dir, "results")
+        md, csv = write_tables(summarise(task.name, task.test_results), out_dir, "results",
+                               columns=getattr(task, "table_columns", REGISTRATION_COLUMNS))
         log.info("results table: %s (and %s)", md, csv.name)
         print(md.read_text())
     print(f"outputs written to: {out_dir}")

@@ -24,6 +24,7 @@ from usflow.data.generate import (
     recorded_simulator_version,
 )
 from usflow.data.known_motion import KnownMotion, KnownMotionDataset
+from usflow.data.synthesis import RegisteredWindows, SynthesisLocations
 from usflow.data.synthetic import SyntheticWarpDataset, WarpDistribution
 from usflow.data.teacher import teacher_labels
 from usflow.data.textures import TextureMotionDataset, WithTexturePairs
@@ -291,18 +292,40 @@ class TextureMotionDataModule(RegistrationDataModule):
                                     fluid_probability=self.fluid_probability, seed=self.texture_seed)
 
 
-class ForceSequenceDataModule(UltrasoundDataModule):
-    """Force-ordered windows (Phy-UGen). ``train_window`` / ``eval_window``: ForceSequenceDataset kwargs
-    (thesis: train on 2–10 N, validate on the 10–22 N remainder)."""
+class SynthesisDataModule(UltrasoundDataModule):
+    """Force-conditioned synthesis (Phy-UGen, K_const; :mod:`usflow.data.synthesis`).
 
-    def __init__(self, root: str | None = None, *, train_window: dict | None = None, eval_window: dict | None = None, **kwargs):
+    Train: windows of the train split's frames in rising force (``train_window``:
+    :class:`~usflow.data.datasets.ForceSequenceDataset` kwargs; the thesis trains on 2–10 N), with the
+    ``registrar``'s flows from each window's first frame. Val and test: whole locations with their 2 N / 10 N pair
+    (``pair``: ``reference_force_n``, ``deformed_force_n``, ``tolerance_n``), one location per batch. Everything at
+    ``image_size`` px; the registrar runs at the data's own size.
+    """
+
+    def __init__(self, root: str | None = None, *, registrar: Registrar, image_size: int = 128,
+                 train_window: dict | None = None, pair: dict | None = None, **kwargs):
         super().__init__(root, **kwargs)
-        self.train_window = _plain(train_window or {"length": 6, "force_max_n": 10.0})
-        self.eval_window = _plain(eval_window or {"length": 6, "force_min_n": 10.0})
+        if not isinstance(registrar, Registrar):
+            raise ValueError(f"registrar: expected a registrar (a config with _target_), got {type(registrar).__name__}")
+        if image_size % 4:
+            raise ValueError(f"image_size: Phy-UGen's encoder halves twice; expected a multiple of 4, got {image_size}")
+        self.registrar = registrar
+        self.image_size = int(image_size)
+        self.train_window = _plain(train_window or {"length": 10, "force_max_n": 10.5})
+        self.pair = _plain(pair or {})
 
     def build(self, split: str) -> Dataset:
-        window = self.train_window if split == "train" else self.eval_window
-        return ForceSequenceDataset(self.split_sequences(split), **window)
+        sequences = self.split_sequences(split)
+        if split == "train":
+            return RegisteredWindows(ForceSequenceDataset(sequences, **self.train_window), self.registrar,
+                                     image_size=self.image_size)
+        return SynthesisLocations(sequences, self.registrar, image_size=self.image_size, **self.pair)
+
+    def val_dataloader(self) -> DataLoader:
+        return DataLoader(self.split_dataset("val"), batch_size=None, shuffle=False)
+
+    def test_dataloader(self) -> DataLoader:
+        return DataLoader(self.split_dataset("test"), batch_size=None, shuffle=False)
 
 
 class SegmentationDataModule(UltrasoundDataModule):

@@ -49,7 +49,8 @@ class PairSpec:
             raise ValueError(f"tolerance_n: expected >= 0, got {self.tolerance_n}")
 
 
-def _nearest(forces: np.ndarray, target: float, tolerance: float) -> int | None:
+def nearest_frame(forces: np.ndarray, target: float, tolerance: float) -> int | None:
+    """The index of the force in ``forces`` ``(N,)`` nearest ``target``; None when it is farther than ``tolerance``."""
     i = int(np.argmin(np.abs(forces - target)))
     return i if abs(forces[i] - target) <= tolerance else None
 
@@ -59,14 +60,14 @@ def select_pairs(sequence: SequenceInfo, spec: PairSpec) -> list[tuple[int, int]
     if spec.frame_gap is not None:
         return [(t + spec.frame_gap, t) for t in range(len(sequence) - spec.frame_gap)]
     forces = sequence.require_forces()
-    ref = _nearest(forces, spec.reference_force_n, spec.tolerance_n)
+    ref = nearest_frame(forces, spec.reference_force_n, spec.tolerance_n)
     if ref is None:
         return []
     target = spec.deformed_force_n
     if isinstance(target, Sequence):
         rows = np.flatnonzero((forces >= target[0]) & (forces <= target[1]))
         return [(ref, int(d)) for d in rows if d != ref]
-    d = _nearest(forces, float(target), spec.tolerance_n)
+    d = nearest_frame(forces, float(target), spec.tolerance_n)
     return [] if d is None or d == ref else [(ref, d)]
 
 

@@ -44,10 +44,15 @@ def vessel_iou(mask_reference: torch.Tensor, mask_deformed: torch.Tensor, flow: 
 
     Labels > 0 (vein and artery) together; NaN for a pair with no vessel in either mask.
     """
-    warped = warp(mask_reference[:, None].float(), flow, mode="nearest")[:, 0] > 0
-    truth = mask_deformed > 0
-    inter = (warped & truth).sum(dim=(1, 2)).float()
-    union = (warped | truth).sum(dim=(1, 2)).float()
+    return label_iou(warp(mask_reference[:, None].float(), flow, mode="nearest")[:, 0], mask_deformed)
+
+
+def label_iou(masks: torch.Tensor, truth: torch.Tensor) -> torch.Tensor:
+    """IoU of the vessel pixels (labels > 0) of ``masks`` and ``truth`` ``(B, H, W)``, per image; NaN where
+    neither has a vessel."""
+    predicted, truth = masks > 0, truth > 0
+    inter = (predicted & truth).sum(dim=(1, 2)).float()
+    union = (predicted | truth).sum(dim=(1, 2)).float()
     return torch.where(union > 0, inter / union.clamp(min=1), torch.full_like(union, float("nan")))
 
 

@@ -3,7 +3,7 @@ and side-by-side mp4 files (OpenCV)."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import cv2
@@ -42,9 +42,10 @@ def respiratory_figure(time_s: np.ndarray, before: np.ndarray, after: Mapping[st
     return fig
 
 
-def image_strip(rows: Mapping[str, np.ndarray], times_s: np.ndarray, out_path: str | Path, *, n_columns: int = 6) -> Path:
+def image_strip(rows: Mapping[str, np.ndarray], labels: Sequence[str], out_path: str | Path, *, n_columns: int = 6) -> Path:
     """A PNG grid: one row per entry of ``rows`` (``(T, H, W)`` uint8 or [0, 1] frames, e.g. original and
-    compensated), ``n_columns`` evenly spaced frames, each titled with its time."""
+    compensated), ``n_columns`` evenly spaced frames, each titled with its entry of ``labels`` (T strings: a time,
+    a force)."""
     names = list(rows)
     t = len(next(iter(rows.values())))
     picks = np.linspace(0, t - 1, min(n_columns, t)).round().astype(int)
@@ -54,7 +55,7 @@ def image_strip(rows: Mapping[str, np.ndarray], times_s: np.ndarray, out_path: s
             ax = axes[r, c]
             ax.imshow(rows[name][i], cmap="gray", vmin=0, vmax=255 if rows[name].dtype == np.uint8 else 1)
             ax.set_xticks([]), ax.set_yticks([])
-            ax.set_title(f"{times_s[i]:.1f} s", fontsize=8)
+            ax.set_title(labels[i], fontsize=8)
         axes[r, 0].set_ylabel(name, fontsize=8)
     fig.tight_layout()
     out_path = Path(out_path)
