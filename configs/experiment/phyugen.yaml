@@ -7,7 +7,7 @@ defaults:
   - override /callbacks: synthesis
   - override /loss: none
 trainer:
-  max_steps: 1800          # 300 epochs of the phantom default's 21 training windows at batch 4
+  max_steps: 900           # 150 epochs of the phantom default's 21 training windows at batch 4
   max_epochs: -1
   check_val_every_n_epoch: 10
   gradient_clip_val: 1.0

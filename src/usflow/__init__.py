@@ -1,5 +1,6 @@
 """usflow: ultrasound registration research — U-RAFT, classical baselines and pipelines, the phantom
-simulator, the dataset format and robot scanning control (synthesis and segmentation are planned).
+simulator, force-conditioned image synthesis (:mod:`usflow.synthesis`), the dataset format and robot scanning
+control (segmentation is planned).
 
 Public API (short on purpose): registration (:func:`register`, and of a video to one frame
 :func:`register_sequence` / :class:`StreamingRegistrar`) and the flow convention (:mod:`usflow.flow`).

@@ -9,6 +9,7 @@ frame's own force.
 from __future__ import annotations
 
 import csv
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -20,6 +21,7 @@ from usflow.eval.metrics import label_iou, ssim
 
 __all__ = ["SYNTHESIS_COLUMNS", "psnr", "synthesis_metrics", "force_columns", "write_force_tables"]
 
+PSNR_CEILING_DB = 10 * math.log10(12 * 255**2)  # 58.9 dB: an error no larger than 8-bit rounding
 # column → (header, format), as usflow.eval.tables
 SYNTHESIS_COLUMNS = {
     "ssim": ("SSIM", "{:.3f}"),
@@ -29,8 +31,11 @@ SYNTHESIS_COLUMNS = {
 
 
 def psnr(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """PSNR in dB per image (data range 1): ``(N, 1, H, W)`` × 2 → ``(N,)``."""
-    return peak_signal_noise_ratio(a.float(), b.float(), data_range=1.0, reduction="none", dim=(1, 2, 3))
+    """PSNR in dB per image (data range 1): ``(N, 1, H, W)`` × 2 → ``(N,)``. The error is floored at the variance
+    of 8-bit rounding (``(1/255)² / 12``), so identical images (the reference at its own force) read the 8-bit
+    ceiling :data:`PSNR_CEILING_DB` instead of an infinity or a float-rounding artefact."""
+    value = peak_signal_noise_ratio(a.float(), b.float(), data_range=1.0, reduction="none", dim=(1, 2, 3))
+    return value.clamp(max=PSNR_CEILING_DB)
 
 
 def synthesis_metrics(synthesis, images: torch.Tensor, masks: torch.Tensor | None = None) -> dict[str, torch.Tensor]:

@@ -1,0 +1,70 @@
+"""Phy-UGen's training throughput and peak memory at a stated size and thread count (docs/benchmarks.md).
+
+    .venv/bin/python bench/bench_phyugen.py [--size 128] [--batch 4] [--frames 10] [--steps 10] [--threads 1]
+
+Random force sequences of ``--frames`` frames (the phantom default's 2–10 N windows have 10) go through full
+training steps of :class:`usflow.tasks.synthesis.SynthesisTask` (rollout with teacher forcing, Eqs 5.2–5.5 and the
+moment loss, backward, Adam), after two warm-up steps. Prints the median and fastest seconds per step, windows per
+second, and the process's peak resident memory (``ru_maxrss``) before and after. The machines are shared: run it
+alone and say what else ran.
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import time
+
+import numpy as np
+import torch
+
+from usflow.losses.synthesis import SynthesisLoss
+from usflow.models.phydnet import moment_loss
+from usflow.models.phyugen import PhyUGen
+
+
+def peak_rss_mib() -> float:
+    """The process's peak resident memory so far, MiB (Linux reports KiB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size", type=int, default=128)
+    parser.add_argument("--batch", type=int, default=4)
+    parser.add_argument("--frames", type=int, default=10)
+    parser.add_argument("--steps", type=int, default=10)
+    parser.add_argument("--threads", type=int, default=1)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(0)
+    net, loss = PhyUGen(), SynthesisLoss()
+    optimizer = torch.optim.Adam(net.parameters(), lr=1e-3)
+    images = torch.rand(args.batch, args.frames, 1, args.size, args.size)
+    flows = 3 * torch.randn(args.batch, args.frames, 2, args.size, args.size)
+    forces = torch.linspace(2.0, 10.0, args.frames).expand(args.batch, -1)
+    before = peak_rss_mib()
+    times = []
+    for step in range(args.steps + 2):
+        start = time.perf_counter()
+        observed = torch.rand(args.frames) < 0.5
+        observed[0] = True
+        out = net.rollout(images=images, flows=flows, forces=forces, observed=observed)
+        total = loss(images[:, 1:], flows[:, 1:], out.images, out.warped, out.flows)["loss"]
+        total = total + torch.stack([moment_loss(c) for c in net.physics_cells()]).mean()
+        optimizer.zero_grad()
+        total.backward()
+        optimizer.step()
+        if step >= 2:
+            times.append(time.perf_counter() - start)
+    times = np.array(times)
+    params = sum(p.numel() for p in net.parameters())
+    print(f"Phy-UGen ({params:,} parameters), {args.size}×{args.size}, batch {args.batch} × {args.frames} frames, "
+          f"{args.threads} thread(s), {args.steps} steps")
+    print(f"s/step: median {np.median(times):.2f}, fastest {times.min():.2f}; "
+          f"{args.batch / np.median(times):.2f} windows/s")
+    print(f"peak resident memory: {before:.0f} MiB before the first step, {peak_rss_mib():.0f} MiB after")
+
+
+if __name__ == "__main__":
+    main()
