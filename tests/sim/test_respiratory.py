@@ -5,7 +5,8 @@ import pytest
 
 from usflow.flow import jacobian_determinant, warp
 from usflow.sim import PhantomConfig, RespiratorySequence, simulate_respiratory
-from usflow.sim.respiratory import _map_points, _RespiratoryScene
+from usflow.sim.respiratory.maps import map_points as _map_points
+from usflow.sim.respiratory.scene import _RespiratoryScene
 
 SMALL = PhantomConfig(image_size=96)
 
