@@ -11,11 +11,9 @@ from __future__ import annotations
 
 import inspect
 import time
-from collections import defaultdict
 from typing import Callable
 
 import lightning as L
-import numpy as np
 import torch
 from torch import nn
 
@@ -23,9 +21,10 @@ from usflow.baselines.base import Registrar
 from usflow.data.generate import recorded_simulator_version
 from usflow.eval.metrics import registration_metrics
 from usflow.registration import registrar_record
+from usflow.tasks.test_results import CollectsTestResults
 
 
-class RegistrationTask(L.LightningModule):
+class RegistrationTask(CollectsTestResults, L.LightningModule):
     """``net(deformed, reference, **conditions) → flow`` with metrics, logging and (optional) training."""
 
     def __init__(
@@ -44,8 +43,6 @@ class RegistrationTask(L.LightningModule):
         self.optimizer_factory = optimizer
         self.scheduler_factory = scheduler
         self.save_hyperparameters("name")
-        self.test_results: dict[str, dict[str, list[float]]] = {}
-        self._test_values: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
 
     def forward(self, deformed: torch.Tensor, reference: torch.Tensor, **conditions: torch.Tensor) -> torch.Tensor:
         return self.net(deformed, reference, **conditions)
@@ -105,22 +102,12 @@ class RegistrationTask(L.LightningModule):
         start = time.perf_counter()
         flow = self.register(batch)
         elapsed_ms = (time.perf_counter() - start) * 1000.0 / len(flow)
-        values = self._test_values[self.test_set_name(dataloader_idx)]
+        values = self.test_values(self.test_set_name(dataloader_idx))
         for key, v in registration_metrics(batch, flow).items():
             values[key].extend(v.detach().cpu().tolist())
         values["ms_per_pair"].extend([elapsed_ms] * len(flow))
         values["sequence"].extend(batch["sequence"])
         return {"flow": flow}
-
-    def on_test_epoch_start(self) -> None:
-        self._test_values.clear()
-
-    def on_test_epoch_end(self) -> None:
-        self.test_results = {name: dict(values) for name, values in self._test_values.items()}
-        for name, values in self.test_results.items():
-            for key, v in values.items():
-                if key != "sequence":  # the pairs' location names (per-location statistics), not a metric
-                    self.log(f"test/{name}/{key}", float(np.nanmean(v)), add_dataloader_idx=False)
 
     def test_set_name(self, dataloader_idx: int) -> str:
         """Name of a test dataloader: the datamodule's ``test_set_names`` entry, else ``test_<i>``."""

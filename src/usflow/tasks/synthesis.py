@@ -11,7 +11,6 @@ forces above the pair's deformed force (10–22 N).
 
 from __future__ import annotations
 
-from collections import defaultdict
 from typing import Callable
 
 import lightning as L
@@ -26,11 +25,12 @@ from usflow.models.phydnet import moment_loss
 from usflow.models.phyugen import PhyUGen
 from usflow.registration import class_target
 from usflow.synthesis.variable_stiffness import VariableStiffness
+from usflow.tasks.test_results import CollectsTestResults
 
 __all__ = ["SynthesisTask"]
 
 
-class SynthesisTask(L.LightningModule):
+class SynthesisTask(CollectsTestResults, L.LightningModule):
     """Trains ``net`` (a :class:`~usflow.models.phyugen.PhyUGen`) on batches of
     :class:`~usflow.data.synthesis.RegisteredWindows`; validates and tests on
     :class:`~usflow.data.synthesis.SynthesisLocations` items (one location per batch).
@@ -58,8 +58,6 @@ class SynthesisTask(L.LightningModule):
         self.optimizer_factory = optimizer
         self.scheduler_factory = scheduler
         self.save_hyperparameters("name", "moment_weight", "teacher_forcing", "teacher_forcing_decay", "max_step_n")
-        self.test_results: dict[str, dict[str, list]] = {}
-        self._test_values: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
         """Record how to rebuild the network and its rollout step, for
@@ -115,20 +113,10 @@ class SynthesisTask(L.LightningModule):
         _, metrics = self.generate(item)
         beyond = (item["forces"] > item["forces"][item["deformed_index"]]).tolist()
         for k, band in enumerate(beyond):
-            values = self._test_values["beyond the pair" if band else "up to the pair"]
+            values = self.test_values("beyond the pair" if band else "up to the pair")
             for key, v in metrics.items():
                 values[key].append(float(v[k]))
             values["sequence"].append(item["sequence"])
-
-    def on_test_epoch_start(self) -> None:
-        self._test_values.clear()
-
-    def on_test_epoch_end(self) -> None:
-        self.test_results = {name: dict(values) for name, values in self._test_values.items()}
-        for name, values in self.test_results.items():
-            for key, v in values.items():
-                if key != "sequence":
-                    self.log(f"test/{name}/{key}", float(np.nanmean(v)))
 
     def _log_panel(self, item: dict, synthesis) -> None:
         """TensorBoard: the validation location's real frames (top) over the generated ones (bottom)."""
