@@ -24,7 +24,7 @@ from usflow.cli.common import compose_config, log
 # overrides of the user's command line that reach every stage, not only the last
 PASSED_TO_EVERY_STAGE = ("seed=", "data.root=", "data.default_root=", "paths.data_dir=", "trainer.accelerator=", "trainer.devices=")
 # model choice → the recipe `recipe: auto` runs for it (configs/recipes/<name>.yaml)
-RECIPES = {"uraft": "uraft", "flownet": "flownet", "phyugen": "phyugen"}
+RECIPES = {"uraft": "uraft", "flownet": "flownet", "phyugen": "phyugen", "unet": "unet"}
 # group choices that pick what runs; a recipe decides these itself
 RECIPE_CHOICES = ("model=", "experiment=", "recipe=")
 

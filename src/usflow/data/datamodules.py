@@ -329,10 +329,15 @@ class SynthesisDataModule(UltrasoundDataModule):
 
 
 class SegmentationDataModule(UltrasoundDataModule):
-    """Image / vessel-mask samples (U-Net)."""
+    """Image / vessel-mask samples (U-Net). ``image_size``: every split resampled to this height in px
+    (:class:`~usflow.data.datasets.SegmentationDataset`); ``None``: as stored."""
+
+    def __init__(self, root: str | None = None, *, image_size: int | None = None, **kwargs):
+        super().__init__(root, **kwargs)
+        self.image_size = image_size
 
     def build(self, split: str) -> Dataset:
-        return SegmentationDataset(self.split_sequences(split))
+        return SegmentationDataset(self.split_sequences(split), image_size=self.image_size)
 
 
 def _read(root: Path) -> UltrasoundDataset:

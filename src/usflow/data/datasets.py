@@ -21,6 +21,7 @@ from torch.utils.data import Dataset
 from usflow.data.format import SequenceInfo
 from usflow.data.sift import sift_feature_map
 from usflow.flow import flow_to_torch, relative_flow
+from usflow.data.resample import resize_images, resize_masks
 
 
 @dataclass(frozen=True)
@@ -265,15 +266,21 @@ class ForceSequenceDataset(Dataset):
 
 
 class SegmentationDataset(Dataset):
-    """Every frame that has a mask: ``image`` ``(1, H, W)``, ``mask`` ``(H, W)`` int64, ``force`` (N)."""
+    """Every frame that has a mask: ``image`` ``(1, H, W)``, ``mask`` ``(H, W)`` int64, ``force`` (N).
 
-    def __init__(self, sequences: list[SequenceInfo]):
+    ``image_size``: resample to this height in px (width in proportion; images by area averaging, masks nearest);
+    ``None``: as stored."""
+
+    def __init__(self, sequences: list[SequenceInfo], *, image_size: int | None = None):
         missing = [seq.path for seq in sequences if not seq.has_masks]
         if missing:
             raise ValueError(f"{missing[0]}: segmentation needs masks/ in every sequence")
+        if image_size is not None and (not isinstance(image_size, int) or image_size < 1):
+            raise ValueError(f"image_size: expected a height in px (a positive integer) or None, got {image_size!r}")
         for seq in sequences:
             seq.require_forces()
         self.sequences = sequences
+        self.image_size = image_size
         self.samples = [(s, i) for s, seq in enumerate(sequences) for i in range(len(seq))]
 
     def __len__(self) -> int:
@@ -282,9 +289,13 @@ class SegmentationDataset(Dataset):
     def __getitem__(self, index: int) -> dict:
         s, i = self.samples[index]
         seq = self.sequences[s]
+        image = torch.from_numpy(seq.load_image(i))[None]
+        mask = torch.from_numpy(seq.load_mask(i).astype(np.int64))
+        if self.image_size is not None:
+            image, mask = resize_images(image[None], self.image_size)[0], resize_masks(mask[None], self.image_size)[0]
         return {
-            "image": torch.from_numpy(seq.load_image(i))[None],
-            "mask": torch.from_numpy(seq.load_mask(i).astype(np.int64)),
+            "image": image,
+            "mask": mask,
             "force": torch.tensor(seq.force_n[i], dtype=torch.float32),
             "sequence": seq.name,
         }

@@ -19,7 +19,8 @@ from usflow.baselines.base import Registrar
 from usflow.data.datasets import ForceSequenceDataset, nearest_frame, ground_truth_between
 from usflow.data.format import SequenceInfo
 from usflow.flow import flow_to_torch
-from usflow.synthesis.location import ForcePair, resize_flows, resize_images, resize_masks
+from usflow.data.resample import resize_flows, resize_images, resize_masks
+from usflow.synthesis.location import ForcePair
 
 log = logging.getLogger(__name__)
 

@@ -1,1 +1,2 @@
-"""Losses: image similarity, flow smoothness, and the unsupervised registration losses of U-RAFT."""
+"""Losses: image similarity, flow smoothness, the unsupervised registration losses of U-RAFT, Phy-UGen's losses and
+the U-Net's segmentation loss."""

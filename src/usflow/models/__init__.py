@@ -1,1 +1,1 @@
-"""Network architectures only (RAFT wrapper, FlowNetS; later PhyDNet cells, Phy-UGen, U-Net)."""
+"""Network architectures only (RAFT wrapper, FlowNetS, PhyDNet cells, Phy-UGen, the U-Net)."""

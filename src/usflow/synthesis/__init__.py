@@ -2,7 +2,7 @@
 imaged, from a location's 2 N / 10 N pair.
 
 - :mod:`usflow.synthesis.location`: what a generator starts from (:class:`ForcePair`) and what it returns
-  (:class:`Synthesis`), and the resampling to the synthesis resolution.
+  (:class:`Synthesis`), and masks warped with their images.
 - :mod:`usflow.synthesis.constant_stiffness`: K_const, the registrar's flow scaled linearly with force (Eq 5.1).
 - :mod:`usflow.synthesis.variable_stiffness`: K_var, Phy-UGen rolled out over a grid of forces.
 - :mod:`usflow.synthesis.nearest_frame`: the trivial row, the 10 N frame itself at every force.

@@ -11,11 +11,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
-import torch.nn.functional as F
 
 from usflow.flow import warp
 
-__all__ = ["ForcePair", "Synthesis", "warp_mask", "resize_images", "resize_flows", "resize_masks"]
+__all__ = ["ForcePair", "Synthesis", "warp_mask"]
 
 
 @dataclass(frozen=True)
@@ -63,33 +62,3 @@ def warp_mask(mask: torch.Tensor, flows: torch.Tensor) -> torch.Tensor:
     """A label mask ``(H, W)`` warped by each flow ``(N, 2, H, W)`` (nearest, so labels stay labels) → ``(N, H, W)``."""
     labels = mask.to(flows.dtype)[None, None].expand(len(flows), 1, *mask.shape)
     return warp(labels, flows, mode="nearest")[:, 0].round().to(mask.dtype)
-
-
-def resize_images(images: torch.Tensor, size: int) -> torch.Tensor:
-    """``(N, C, H, W)`` → ``(N, C, size, size·W/H)`` by area averaging (no resampling when already that size)."""
-    if images.shape[-2] == size:
-        return images
-    return F.interpolate(images, size=_target(images, size), mode="area")
-
-
-def resize_flows(flows: torch.Tensor, size: int) -> torch.Tensor:
-    """Flows ``(N, 2, H, W)`` px → the resized grid, their pixel lengths scaled with it (NaN stays NaN)."""
-    if flows.shape[-2] == size:
-        return flows
-    h, w = flows.shape[-2:]
-    out = F.interpolate(flows, size=_target(flows, size), mode="area")
-    scale = torch.tensor([out.shape[-1] / w, out.shape[-2] / h], dtype=flows.dtype).view(1, 2, 1, 1)
-    return out * scale
-
-
-def resize_masks(masks: torch.Tensor, size: int) -> torch.Tensor:
-    """Label masks ``(N, H, W)`` → the resized grid, nearest."""
-    if masks.shape[-2] == size:
-        return masks
-    out = F.interpolate(masks[:, None].float(), size=_target(masks, size), mode="nearest")
-    return out[:, 0].to(masks.dtype)
-
-
-def _target(x: torch.Tensor, size: int) -> tuple[int, int]:
-    h, w = x.shape[-2:]
-    return size, max(1, round(w * size / h))

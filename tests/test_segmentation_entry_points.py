@@ -1,0 +1,61 @@
+"""U-Net segmentation end to end on the tiny dataset: `train.py model=unet data=segmentation` (its recipe's
+experiment, composed with Hydra) trains, validates by vessel IoU, tests by force bin and writes the results table."""
+
+from pathlib import Path
+
+import pytest
+import torch
+
+from usflow.cli.common import compose_config
+from usflow.cli.recipe import load_recipe, recipe_name
+from usflow.cli.train import train
+from usflow.models.unet import VesselSegmenter
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+TINY = ["model.net.channels=[8,16]", "model.net.num_res_units=1", "data.image_size=32", "trainer.max_steps=4",
+        "logger=csv"]
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    from .conftest import write_tiny_dataset
+
+    root = write_tiny_dataset(tmp_path_factory.mktemp("data") / "tiny")
+    out = tmp_path_factory.mktemp("unet")
+    overrides = load_recipe(CONFIGS / "recipes" / "unet.yaml")[0].overrides
+    command = ["data=segmentation", f"data.root={root}", *TINY, "recipe=null"]  # `train.py model=unet data=...`
+    cfg = compose_config(CONFIGS, "train", [*overrides, *command], out)
+    return cfg, out, train(cfg)
+
+
+def test_model_unet_runs_its_recipe():
+    assert recipe_name({"recipe": "auto"}, {"model": "unet", "experiment": None}) == "unet"
+    (stage,) = load_recipe(CONFIGS / "recipes" / "unet.yaml")
+    assert "experiment=unet" in stage.overrides
+
+
+def test_the_experiment_checkpoints_by_vessel_iou_at_128_px(tmp_path):
+    cfg = compose_config(CONFIGS, "train", ["experiment=unet"], tmp_path)
+    assert cfg.optimized_metric == "val/vessel_iou" and cfg.callbacks.model_checkpoint.monitor == "val/vessel_iou"
+    assert cfg.data.image_size == 128 and cfg.data.batch_size == 8 and cfg.callbacks.get("registration_figures") is None
+    assert cfg.model.net.channels == [16, 32, 64, 128] and cfg.model.optimizer.lr == 1e-3
+
+
+def test_training_validates_by_vessel_iou_and_tests_by_force_bin(trained):
+    cfg, out, metrics = trained
+    assert 0.0 <= metrics["val/vessel_iou"] <= 1.0 and "train/dice" in metrics and "val/iou_vein" in metrics
+    assert "test/all/vessel_iou" in metrics and "test/8–12 N/vessel_iou" in metrics
+    table = (out / "results.md").read_text()
+    assert "vessel IoU" in table and "vein IoU" in table and "| unet | all | 6 |" in table
+    assert "| unet | 2–6 N | 3 |" in table and "| unet | 8–12 N | 3 |" in table
+
+
+def test_the_best_checkpoint_rebuilds_the_segmenter(trained):
+    _, out, _ = trained
+    checkpoint = torch.load(out / "checkpoints" / "best.ckpt", map_location="cpu", weights_only=False)
+    record = checkpoint["segmenter"]
+    net = VesselSegmenter(**record["kwargs"])
+    net.load_state_dict({k.removeprefix("net."): v for k, v in checkpoint["state_dict"].items()
+                         if k.startswith("net.")})
+    assert record["target"] == "usflow.models.unet.VesselSegmenter"
+    assert net.predict(torch.rand(1, 1, 32, 32)).shape == (1, 32, 32)
