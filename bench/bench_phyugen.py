@@ -40,7 +40,7 @@ def moment_errors(checkpoint: str) -> None:
         error = (moment_matrix(weight.transpose(0, 1)) - moment_targets(k)).abs()  # (C, k², k, k)
         order = torch.arange(k)[:, None] + torch.arange(k)[None, :]
         worst = [float(error[..., order == n].max()) for n in range(2 * k - 1)]
-        print(f"{branch} branch PhyCell, moment loss {float(moment_loss(cell)):.4f}; largest |error| by order i+j: "
+        print(f"{branch} branch PhyCell, moment loss {float(moment_loss(cell).detach()):.4f}; largest |error| by order i+j: "
               + ", ".join(f"{n}: {w:.3f}" for n, w in enumerate(worst)))
 
 

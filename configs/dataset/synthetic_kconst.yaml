@@ -1,6 +1,9 @@
 # K_const images (Eq 5.1: the registrar's 2 N → 10 N flow scaled to each force) and their
 # masks at new forces, from every location of a source dataset: python generate.py dataset=synthetic_kconst
 # source=DIR out_dir=DIR (source=null: the phantom default's training locations)
+defaults:
+  - palpation@source_dataset   # source=null: the phantom default simulated with these settings
+  - _self_
 kind: synthetic_kconst
 registrar:            # the pairs' flows: the U-RAFT network alone
   _target_: usflow.registration.load_registrar

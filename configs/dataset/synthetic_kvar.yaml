@@ -1,6 +1,9 @@
 # K_var images (Phy-UGen rolled out from each 2 N / 10 N pair; needs checkpoint=PHYUGEN.ckpt) and their
 # masks at new forces, from every location of a source dataset: python generate.py dataset=synthetic_kvar
 # source=DIR out_dir=DIR checkpoint=CKPT (source=null: the phantom default's training locations)
+defaults:
+  - palpation@source_dataset   # source=null: the phantom default simulated with these settings
+  - _self_
 kind: synthetic_kvar
 registrar:            # the pairs' flows: the U-RAFT network alone
   _target_: usflow.registration.load_registrar

@@ -56,7 +56,9 @@ def _synthetic(cfg: DictConfig) -> Path:
         generator, record = ConstantStiffness(), {}
     source = cfg.source
     if source is None:
-        source = generate_dataset(Path(cfg.paths.data_dir) / default_dataset_name(), reuse=True)
+        default = {"kind": settings.source_dataset.kind,
+                   "sequence_kwargs": OmegaConf.to_container(settings.source_dataset.sequence_kwargs)}
+        source = generate_dataset(Path(cfg.paths.data_dir) / default_dataset_name(**default), reuse=True, **default)
     return export_synthetic(cfg.out_dir, source, generator, instantiate(settings.registrar),
                             splits=list(settings.splits), forces=list(settings.forces), image_size=settings.image_size,
                             pair=OmegaConf.to_container(settings.pair), record=record)
