@@ -4,5 +4,5 @@
 stages:
   - name: training
     overrides: [experiment=phyugen]
-    seconds_per_step: 2.0
+    seconds_per_step: 4.3    # bench/bench_phyugen.py --threads 2, alone (docs/benchmarks.md): 900 steps in ~65 min
     setup_minutes: 3.0       # U-RAFT's flows of the training windows and the validation pairs
