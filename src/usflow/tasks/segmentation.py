@@ -19,6 +19,7 @@ from usflow.eval.segmentation import SEGMENTATION_COLUMNS, force_bin, segmentati
 from usflow.losses.segmentation import SegmentationLoss
 from usflow.models.unet import VesselSegmenter
 from usflow.registration import class_target
+from usflow.tasks.optimization import optimizers_from_factories
 from usflow.tasks.test_results import CollectsTestResults
 
 __all__ = ["SegmentationTask"]
@@ -61,12 +62,7 @@ class SegmentationTask(CollectsTestResults, L.LightningModule):
         return terms["loss"]
 
     def configure_optimizers(self):
-        if self.optimizer_factory is None:
-            raise RuntimeError(f"model {self.name!r}: training needs an optimizer (model.optimizer)")
-        optimizer = self.optimizer_factory(params=self.parameters())
-        if self.scheduler_factory is None:
-            return optimizer
-        return {"optimizer": optimizer, "lr_scheduler": self.scheduler_factory(optimizer=optimizer)}
+        return optimizers_from_factories(self, self.optimizer_factory, self.scheduler_factory)
 
     # -------------------------------------------------------------------------------- evaluation
 

@@ -25,6 +25,7 @@ from usflow.models.phydnet import moment_loss
 from usflow.models.phyugen import PhyUGen
 from usflow.registration import class_target
 from usflow.synthesis.variable_stiffness import VariableStiffness
+from usflow.tasks.optimization import optimizers_from_factories
 from usflow.tasks.test_results import CollectsTestResults
 
 __all__ = ["SynthesisTask"]
@@ -85,12 +86,7 @@ class SynthesisTask(CollectsTestResults, L.LightningModule):
         return terms["loss"]
 
     def configure_optimizers(self):
-        if self.optimizer_factory is None:
-            raise RuntimeError(f"model {self.name!r}: training needs an optimizer (model.optimizer)")
-        optimizer = self.optimizer_factory(params=self.parameters())
-        if self.scheduler_factory is None:
-            return optimizer
-        return {"optimizer": optimizer, "lr_scheduler": self.scheduler_factory(optimizer=optimizer)}
+        return optimizers_from_factories(self, self.optimizer_factory, self.scheduler_factory)
 
     # -------------------------------------------------------------------------------- evaluation
 
