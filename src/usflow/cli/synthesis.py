@@ -7,7 +7,6 @@ import dataclasses
 from collections import defaultdict
 from pathlib import Path
 
-import numpy as np
 import torch
 from hydra.utils import instantiate
 from omegaconf import DictConfig
@@ -19,25 +18,36 @@ from usflow.eval.figures import save_figure
 from usflow.eval.synthesis import force_columns, synthesis_metrics, write_force_tables
 from usflow.eval.synthesis_figures import metric_against_force
 from usflow.eval.video_figures import image_strip
-from usflow.synthesis import ConstantStiffness, NearestRealFrame
+from usflow.synthesis import ConstantStiffness, ForcePair, NearestRealFrame, VariableStiffness
 from usflow.synthesis.variable_stiffness import load_variable_stiffness
 
-__all__ = ["synthesis_generators", "evaluate_synthesis"]
+__all__ = ["registrar_pair", "ground_truth_pair", "synthesis_generators", "evaluate_synthesis"]
 
-GROUND_TRUTH_ROW = "kconst_ground_truth_flow"
+def registrar_pair(item: dict) -> ForcePair:
+    """A location's pair with the registrar's flow (what a scanner's data gives)."""
+    return location_pair(item)
+
+
+def ground_truth_pair(item: dict) -> ForcePair | None:
+    """A location's pair with the true 2 N → 10 N flow (undefined pixels as zero); None where the data has none."""
+    if "gt_flow" not in item:
+        return None
+    return dataclasses.replace(location_pair(item), flow=torch.nan_to_num(item["gt_flow"]))
 
 
 def synthesis_generators(cfg: DictConfig) -> dict:
-    """Table name → generator: K_const from the registrar's flow, K_const from the ground-truth flow (used only where
-    the data has it), the nearest real frame, and with ``cfg.synthesis.checkpoint`` K_var (image branch) and its flow
-    branch."""
-    generators = {"kconst": ConstantStiffness(), GROUND_TRUTH_ROW: ConstantStiffness(), "nearest_real_frame": NearestRealFrame()}
+    """Table name → (generator, how its starting pair is made from a location item): K_const from the registrar's
+    flow and from the ground-truth flow, the nearest real frame, and with ``cfg.synthesis.checkpoint`` K_var (image
+    branch) and its flow branch, one network for both."""
+    rows = {"kconst": (ConstantStiffness(), registrar_pair),
+            "kconst_ground_truth_flow": (ConstantStiffness(), ground_truth_pair),
+            "nearest_real_frame": (NearestRealFrame(), registrar_pair)}
     checkpoint = cfg.synthesis.get("checkpoint")
     if checkpoint:
-        for branch in ("image", "flow"):
-            generator = load_variable_stiffness(checkpoint, branch=branch)
-            generators[generator.name] = generator
-    return generators
+        kvar = load_variable_stiffness(checkpoint)
+        flow_branch = VariableStiffness(kvar.model, max_step_n=kvar.max_step_n, branch="flow")
+        rows.update({kvar.name: (kvar, registrar_pair), flow_branch.name: (flow_branch, registrar_pair)})
+    return rows
 
 
 def evaluate_synthesis(cfg: DictConfig) -> dict:
@@ -55,18 +65,14 @@ def evaluate_synthesis(cfg: DictConfig) -> dict:
     example = None
     for index in tqdm(range(len(locations)), desc="synthesis: locations"):
         item = locations[index]
-        pair = location_pair(item)
         columns = force_columns(item["forces"].numpy(), targets, float(settings.tolerance_n))
         rows = torch.tensor(list(columns.values()), dtype=torch.long)
         truth, masks = item["images"][rows], None if "masks" not in item else item["masks"][rows]
         generated = {}
-        for name, generator in generators.items():
-            if name == GROUND_TRUTH_ROW:
-                if "gt_flow" not in item:
-                    continue
-                start = dataclasses.replace(pair, flow=torch.nan_to_num(item["gt_flow"]))
-            else:
-                start = pair
+        for name, (generator, make_pair) in generators.items():
+            start = make_pair(item)
+            if start is None:
+                continue
             generated[name] = generator.generate(start, item["forces"][rows])
             metrics = synthesis_metrics(generated[name], truth, masks)
             for k, target in enumerate(columns):

@@ -17,7 +17,9 @@ import numpy as np
 import torch
 from torchmetrics.functional.image import peak_signal_noise_ratio
 
+from usflow.data.datasets import nearest_frame
 from usflow.eval.metrics import label_iou, ssim
+from usflow.eval.tables import format_cell
 
 __all__ = ["SYNTHESIS_COLUMNS", "psnr", "synthesis_metrics", "force_columns", "write_force_tables"]
 
@@ -53,12 +55,8 @@ def synthesis_metrics(synthesis, images: torch.Tensor, masks: torch.Tensor | Non
 
 def force_columns(forces: np.ndarray, targets: Sequence[float], tolerance_n: float) -> dict[float, int]:
     """Evaluation force → the row of ``forces`` ``(T,)`` nearest it, for the targets with a frame within tolerance."""
-    out = {}
-    for target in targets:
-        i = int(np.argmin(np.abs(forces - target)))
-        if abs(forces[i] - target) <= tolerance_n:
-            out[float(target)] = i
-    return out
+    rows = {float(target): nearest_frame(forces, target, tolerance_n) for target in targets}
+    return {target: row for target, row in rows.items() if row is not None}
 
 
 def write_force_tables(values: Mapping[str, Mapping[float, Mapping[str, list[float]]]], out_dir: str | Path,
@@ -88,10 +86,10 @@ def write_force_tables(values: Mapping[str, Mapping[float, Mapping[str, list[flo
         lines += [f"**{header}**", "", "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
         for method in methods:
             means = [_mean_std(np.asarray(values[method].get(f, {}).get(metric, []), dtype=float))[0] for f in forces]
-            cells = [_fmt(m, fmt) for m in means]
+            cells = [format_cell(m, fmt) for m in means]
             if highlight:
                 band = [m for f, m in zip(forces, means) if highlight[0] <= f <= highlight[1] and np.isfinite(m)]
-                cells.append(_fmt(float(np.mean(band)) if band else float("nan"), fmt))
+                cells.append(format_cell(float(np.mean(band)) if band else float("nan"), fmt))
             lines.append("| " + " | ".join([method, *cells]) + " |")
         lines.append("")
     md_path = out_dir / f"{stem}.md"
@@ -102,7 +100,3 @@ def write_force_tables(values: Mapping[str, Mapping[float, Mapping[str, list[flo
 def _mean_std(v: np.ndarray) -> tuple[float, float]:
     v = v[np.isfinite(v)]
     return (float(v.mean()), float(v.std())) if v.size else (float("nan"), float("nan"))
-
-
-def _fmt(value: float, fmt: str) -> str:
-    return "" if not np.isfinite(value) else fmt.format(value)

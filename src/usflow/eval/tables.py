@@ -113,10 +113,11 @@ def write_tables(rows: list[dict], out_dir: str | Path, stem: str, columns: dict
 
 def _cell(row: dict, column: str, fmt: str) -> str:
     """A Markdown cell: the value, with "± std" when the row was merged over seeds."""
-    value = _fmt(row.get(column), fmt)
-    std = _fmt(row.get(f"{column}_std"), fmt)
+    value = format_cell(row.get(column), fmt)
+    std = format_cell(row.get(f"{column}_std"), fmt)
     return f"{value} ± {std}" if value and std else value
 
 
-def _fmt(value, fmt: str) -> str:
+def format_cell(value, fmt: str) -> str:
+    """``value`` formatted by ``fmt``; empty for a missing (None) or NaN value."""
     return "" if value is None or (isinstance(value, float) and np.isnan(value)) else fmt.format(value)
