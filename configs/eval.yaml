@@ -1,6 +1,7 @@
 # python eval.py task=registration [data.root=DIR] [ckpt_path=...]
 # python eval.py task=respiratory|needle [video.root=DIR] [ckpt_path=...]   (the video applications, below)
 # python eval.py task=synthesis [synthesis.checkpoint=PHYUGEN.ckpt] [synthesis.data.root=DIR]   (K_const / K_var)
+# python eval.py task=segmentation segmentation.runs=<multirun dir>   (Table 5.1 from the seg_table51 runs)
 defaults:
   - data: palpation_pairs
   - model@methods.identity: identity
@@ -29,7 +30,7 @@ defaults:
   - _self_   # last: the values below override the groups'
 
 task_name: eval
-task: registration   # which experiment's table to write: registration | respiratory | needle | synthesis
+task: registration   # which experiment's table to write: registration | respiratory | needle | synthesis | segmentation
 ckpt_path: null      # trained U-RAFT checkpoint(s): a path or [a.ckpt, b.ckpt]; each adds a row per pair set
 ckpt_num_iters: null   # RAFT update iterations at test; null = as trained (more did not help on the phantom)
 seed: 12345
@@ -88,3 +89,11 @@ synthesis:
   tolerance_n: 1.0       # ... within this
   highlight_n: [16, 22]  # the tables' last column: the mean over these forces (the thesis's K_var finding)
   example_forces: [2, 6, 10, 14, 18, 22]   # the example grid (Fig 5.7)
+
+# task=segmentation: Table 5.1 and Fig 5.8 from python train.py -m experiment=seg_table51 ... (thesis Section 5.3.2)
+segmentation:
+  runs: null             # the multirun folder(s) of those runs: a path or [a, b]; searched for run folders
+  test_root: ${paths.data_dir}/phantom_v2_scanning_paired_fresh_test_n24_256px   # Fig 5.8's test image comes from here
+  figure_seed: 0         # Fig 5.8 shows the networks of this training seed ...
+  figure_sets: [d2, d2_d10_kvar]   # ... of these training sets, one panel each
+  figure_force_n: 18.0   # the frame nearest this force (N) of the first test sequence

@@ -57,5 +57,5 @@ def test_the_best_checkpoint_rebuilds_the_segmenter(trained):
     net = VesselSegmenter(**record["kwargs"])
     net.load_state_dict({k.removeprefix("net."): v for k, v in checkpoint["state_dict"].items()
                          if k.startswith("net.")})
-    assert record["target"] == "usflow.models.unet.VesselSegmenter"
+    assert record["target"] == "usflow.models.unet.VesselSegmenter" and record["image_size"] == 32
     assert net.predict(torch.rand(1, 1, 32, 32)).shape == (1, 32, 32)

@@ -138,7 +138,7 @@ def test_force_free_kind_needs_time(tiny_dataset):
 
 def test_unknown_kind_is_refused(tiny_dataset):
     root = _force_free_dataset(tiny_dataset, "cardiac")
-    with pytest.raises(DatasetFormatError, match=r"dataset\.json: 'kind' must be one of palpation, scanning, respiratory, needle"):
+    with pytest.raises(DatasetFormatError, match=r"dataset\.json: 'kind' must be one of palpation, scanning, scanning_paired, respiratory, needle"):
         read_dataset(root)
 
 

@@ -82,7 +82,8 @@ def test_checkpoints_record_how_to_rebuild_the_net():
     task = _task("vessel")
     checkpoint = {}
     task.on_save_checkpoint(checkpoint)
-    assert checkpoint["segmenter"] == {"target": "usflow.models.unet.VesselSegmenter", "kwargs": task.net.config}
+    assert checkpoint["segmenter"] == {"target": "usflow.models.unet.VesselSegmenter", "kwargs": task.net.config,
+                                      "image_size": None}  # no trainer: no datamodule size to record
 
 
 def test_a_net_of_another_kind_or_no_optimizer_is_a_clear_error(tmp_path):

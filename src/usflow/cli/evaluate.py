@@ -17,14 +17,15 @@ from usflow.eval.tables import DIFFERENCE_COLUMNS, difference_rows, summarise, w
 from usflow.registration import load_registrar, read_checkpoint
 from usflow.tasks.registration import RegistrationTask
 
-TASKS = ("registration", "respiratory", "needle", "synthesis")
+TASKS = ("registration", "respiratory", "needle", "synthesis", "segmentation")
 
 
 def evaluate(cfg: DictConfig) -> list[dict]:
     """Test each method of ``cfg.methods`` on ``cfg.data``'s test sets; write ``<task>.md/.csv`` and
     ``<task>_differences.md/.csv`` (:func:`write_results`); return the first table's rows. ``task=respiratory`` and
     ``task=needle`` run the video applications instead (:mod:`usflow.cli.applications`), ``task=synthesis`` the
-    force-conditioned synthesis (:mod:`usflow.cli.synthesis`)."""
+    force-conditioned synthesis (:mod:`usflow.cli.synthesis`), ``task=segmentation`` Table 5.1 from trained
+    segmentation runs (:mod:`usflow.cli.segmentation`)."""
     if cfg.task not in TASKS:
         raise ValueError(f"task={cfg.task!r}: expected one of {', '.join(TASKS)}")
     L.seed_everything(cfg.seed, workers=True)
@@ -32,6 +33,10 @@ def evaluate(cfg: DictConfig) -> list[dict]:
         from usflow.cli.synthesis import evaluate_synthesis
 
         return evaluate_synthesis(cfg)
+    if cfg.task == "segmentation":
+        from usflow.cli.segmentation import evaluate_segmentation
+
+        return evaluate_segmentation(cfg)
     if cfg.task != "registration":
         from usflow.cli.applications import evaluate_needle, evaluate_respiratory
 

@@ -24,6 +24,7 @@ from usflow.data.generate import (
     recorded_simulator_version,
 )
 from usflow.data.known_motion import KnownMotion, KnownMotionDataset
+from usflow.data.segmentation_sets import TRAINING_SETS, training_set
 from usflow.data.synthesis import RegisteredWindows, SynthesisLocations
 from usflow.data.synthetic import SyntheticWarpDataset, WarpDistribution
 from usflow.data.teacher import teacher_labels
@@ -46,7 +47,9 @@ class UltrasoundDataModule(L.LightningDataModule, ABC):
       Test comes from the fresh test set at ``fresh_test_root`` (``None``:
       ``<data_dir>/phantom_v<version>_<kind>_fresh_test_n<n>_<size>px``): ``fresh_test_locations`` reserved
       locations of the same kind, size and sequence kwargs, one set for every data seed, simulated once
-      (:func:`~usflow.data.generate.generate_fresh_test_set`); or from ``test_root`` when set.
+      (:func:`~usflow.data.generate.generate_fresh_test_set`); ``fresh_test_dataset`` (``kind``,
+      ``sequence_kwargs``) simulates it with other settings than the default's (e.g. paired scans at every
+      force 2–22 N); or from ``test_root`` when set.
 
     ``train_fraction``: train on the first fraction of the train split's sequences (e.g. 0.1: fine-tuning on a
     tenth of a task's videos). The data ``seed`` fixes the benchmark's data; the training seed (``train.py seed=``)
@@ -64,6 +67,7 @@ class UltrasoundDataModule(L.LightningDataModule, ABC):
         default_dataset: dict | None = None,
         fresh_test_root: str | None = None,
         fresh_test_locations: int = 24,
+        fresh_test_dataset: dict | None = None,
         test_root: str | None = None,
         batch_size: int = 4,
         num_workers: int = 0,
@@ -81,6 +85,7 @@ class UltrasoundDataModule(L.LightningDataModule, ABC):
         self.default_dataset = {**default_dataset, "seed": seed}
         self.default_root = Path(default_root or Path(data_dir) / default_dataset_name(**self.default_dataset))
         shared = {k: v for k, v in self.default_dataset.items() if k in ("kind", "image_size", "sequence_kwargs")}
+        shared.update({k: v for k, v in _plain(fresh_test_dataset or {}).items() if k in ("kind", "sequence_kwargs")})
         self.fresh_test = {**shared, "n_locations": fresh_test_locations}  # generate_fresh_test_set kwargs
         self.fresh_test_root = Path(fresh_test_root or Path(data_dir) / fresh_test_set_name(**self.fresh_test))
         self.batch_size = batch_size
@@ -330,14 +335,42 @@ class SynthesisDataModule(UltrasoundDataModule):
 
 class SegmentationDataModule(UltrasoundDataModule):
     """Image / vessel-mask samples (U-Net). ``image_size``: every split resampled to this height in px
-    (:class:`~usflow.data.datasets.SegmentationDataset`); ``None``: as stored."""
+    (:class:`~usflow.data.datasets.SegmentationDataset`); ``None``: as stored.
 
-    def __init__(self, root: str | None = None, *, image_size: int | None = None, **kwargs):
+    ``train_set`` ``None``: every frame of each split. A :data:`~usflow.data.segmentation_sets.TRAINING_SETS` name
+    (thesis Table 5.1, on paired scans): the train split is that set, built from the train split's real images and
+    the synthetic datasets ``synthetic`` (``{"kconst": DIR, "kvar": DIR}``, each written by ``generate.py``
+    from this dataset's train split), with ``elastic`` (``Rand2DElasticd`` kwargs) for the elastic set.
+    ``val_forces``: validate on the val frames at these forces only (e.g. the real forces 2 and 10 N, which every
+    training set shares); ``None``: every val frame. The test split is always every frame."""
+
+    def __init__(self, root: str | None = None, *, image_size: int | None = None, train_set: str | None = None,
+                 synthetic: dict | None = None, elastic: dict | None = None, val_forces: list | None = None, **kwargs):
         super().__init__(root, **kwargs)
+        if train_set is not None and train_set not in TRAINING_SETS:
+            raise ValueError(f"train_set: expected one of {', '.join(TRAINING_SETS)} or null, got {train_set!r}")
         self.image_size = image_size
+        self.train_set = train_set
+        self.synthetic = {k: v for k, v in _plain(synthetic or {}).items() if v is not None}
+        self.elastic = _plain(elastic or {})
+        self.val_forces = None if val_forces is None else [float(f) for f in val_forces]
+
+    def prepare_data(self) -> None:
+        super().prepare_data()
+        needed = TRAINING_SETS[self.train_set].synthetic if self.train_set else None
+        if needed is not None and not Path(self.synthetic.get(needed) or "").is_dir():
+            raise FileNotFoundError(
+                f"data.synthetic.{needed}={self.synthetic.get(needed)}: no such folder (train_set={self.train_set} "
+                f"needs it: python generate.py dataset=synthetic_{needed} source={self.data_root} out_dir=DIR)")
 
     def build(self, split: str) -> Dataset:
-        return SegmentationDataset(self.split_sequences(split), image_size=self.image_size)
+        if split == "train" and self.train_set is not None:
+            spec = TRAINING_SETS[self.train_set]
+            synthetic = {} if spec.synthetic is None else {spec.synthetic: _read(Path(self.synthetic[spec.synthetic])).split("train")}
+            return training_set(self.train_set, self.split_sequences("train"), synthetic,
+                                image_size=self.image_size, elastic=self.elastic)
+        forces = self.val_forces if split == "val" else None
+        return SegmentationDataset(self.split_sequences(split), image_size=self.image_size, forces=forces)
 
 
 def _read(root: Path) -> UltrasoundDataset:

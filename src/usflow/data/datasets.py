@@ -56,6 +56,14 @@ def nearest_frame(forces: np.ndarray, target: float, tolerance: float) -> int | 
     return i if abs(forces[i] - target) <= tolerance else None
 
 
+def _frames_near(forces: np.ndarray, targets: Sequence[float] | None, tolerance: float) -> list[int]:
+    """Indices of the ``forces`` ``(N,)`` within ``tolerance`` of one of ``targets`` (every index for ``None``)."""
+    if targets is None:
+        return list(range(len(forces)))
+    near = np.abs(forces[:, None] - np.asarray(targets, dtype=np.float64)[None, :]) <= tolerance
+    return np.flatnonzero(near.any(axis=1)).tolist()
+
+
 def select_pairs(sequence: SequenceInfo, spec: PairSpec) -> list[tuple[int, int]]:
     """Row indices ``(reference, deformed)`` of the pairs ``spec`` picks in one sequence (may be empty)."""
     if spec.frame_gap is not None:
@@ -269,19 +277,22 @@ class SegmentationDataset(Dataset):
     """Every frame that has a mask: ``image`` ``(1, H, W)``, ``mask`` ``(H, W)`` int64, ``force`` (N).
 
     ``image_size``: resample to this height in px (width in proportion; images by area averaging, masks nearest);
-    ``None``: as stored."""
+    ``None``: as stored. ``forces``: keep only the frames within ``tolerance_n`` of one of these forces (N), e.g.
+    ``[2.0]`` for the 2 N images of paired scans; ``None``: every frame."""
 
-    def __init__(self, sequences: list[SequenceInfo], *, image_size: int | None = None):
+    def __init__(self, sequences: list[SequenceInfo], *, image_size: int | None = None,
+                 forces: Sequence[float] | None = None, tolerance_n: float = 1.0):
         missing = [seq.path for seq in sequences if not seq.has_masks]
         if missing:
             raise ValueError(f"{missing[0]}: segmentation needs masks/ in every sequence")
         if image_size is not None and (not isinstance(image_size, int) or image_size < 1):
             raise ValueError(f"image_size: expected a height in px (a positive integer) or None, got {image_size!r}")
-        for seq in sequences:
-            seq.require_forces()
         self.sequences = sequences
         self.image_size = image_size
-        self.samples = [(s, i) for s, seq in enumerate(sequences) for i in range(len(seq))]
+        self.samples = [(s, i) for s, seq in enumerate(sequences) for i in _frames_near(seq.require_forces(), forces, tolerance_n)]
+        if forces is not None and not self.samples:
+            raise ValueError(f"forces={list(forces)}: none of {len(sequences)} sequence(s) has a frame within "
+                             f"{tolerance_n} N of them")
 
     def __len__(self) -> int:
         return len(self.samples)

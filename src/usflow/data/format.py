@@ -32,7 +32,7 @@ REQUIRED_COLUMNS = ("frame", "force_n")
 OPTIONAL_COLUMNS = ("time_s", "probe_x_mm")
 # Sequence kinds (dataset.json "kind"). Force-indexed kinds need force_n in meta.csv; force-free kinds
 # (video with no probe force) need time_s instead. A dataset without "kind" is force-indexed.
-FORCE_INDEXED_KINDS = ("palpation", "scanning")
+FORCE_INDEXED_KINDS = ("palpation", "scanning", "scanning_paired")
 FORCE_FREE_KINDS = ("respiratory", "needle")
 SPLITS = ("train", "val", "test")
 MASK_LABELS = {0: "background", 1: "vein", 2: "artery"}

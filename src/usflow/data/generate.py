@@ -25,12 +25,12 @@ from tqdm.auto import tqdm
 
 from usflow.data.format import FORCE_FREE_KINDS, FORCE_INDEXED_KINDS, DatasetInfo, read_dataset_info, write_dataset_info, write_sequence
 from usflow.sim import (SIMULATOR_VERSION, PhantomConfig, simulate_needle, simulate_palpation, simulate_respiratory,
-                        simulate_scanning)
+                        simulate_scanning, simulate_scanning_paired)
 
 log = logging.getLogger(__name__)
 
-SIMULATE = {"palpation": simulate_palpation, "scanning": simulate_scanning, "respiratory": simulate_respiratory,
-            "needle": simulate_needle}
+SIMULATE = {"palpation": simulate_palpation, "scanning": simulate_scanning, "scanning_paired": simulate_scanning_paired,
+            "respiratory": simulate_respiratory, "needle": simulate_needle}
 KINDS = FORCE_INDEXED_KINDS + FORCE_FREE_KINDS
 GENERATOR_NAME = "usflow.sim"
 SEED_STRIDE = 100003  # simulator seeds per data seed
@@ -193,7 +193,7 @@ def _write_or_reuse(out_dir: Path, plan: _Plan, *, reuse: bool, progress: bool) 
     return _write(out_dir, plan, progress=progress)
 
 
-def _write_force_sequence(seq_dir: Path, sequence) -> None:
+def _write_force_sequence(seq_dir: Path, sequence, attributes: dict | None = None) -> None:
     """A palpation or scan (:class:`usflow.sim.SimSequence`): frames, forces, poses, masks and flows."""
     frames = sequence.frames
     write_sequence(
@@ -204,7 +204,16 @@ def _write_force_sequence(seq_dir: Path, sequence) -> None:
         probe_x_mm=[float(f.probe_x_mm) for f in frames],
         masks=[f.mask for f in frames],
         flows=[f.flow for f in frames],
+        attributes=attributes,
     )
+
+
+def _write_paired_sweep(seq_dir: Path, positions: list) -> None:
+    """A sweep at several forces (:func:`usflow.sim.simulate_scanning_paired`): one force sequence per probe
+    position, ``<name>_p<k>``, with the location and position in its sequence.json."""
+    for k, position in enumerate(positions):
+        _write_force_sequence(seq_dir.with_name(f"{seq_dir.name}_p{k:02d}"), position,
+                              {"kind": position.kind, "location": seq_dir.name, "seed": int(position.seed), "position": k})
 
 
 def _write_video_sequence(seq_dir: Path, sequence) -> None:
@@ -238,6 +247,10 @@ def sequence_attributes(sequence) -> dict:
             **{k: (float(v) if isinstance(v, (int, float)) else v) for k, v in facts.items()}}
 
 
+WRITE = {"palpation": _write_force_sequence, "scanning": _write_force_sequence, "scanning_paired": _write_paired_sweep,
+         "respiratory": _write_video_sequence, "needle": _write_video_sequence}  # kind → how its simulation is written
+
+
 def _check_reusable(root: Path, plan: _Plan) -> None:
     """Refuse (one line) a dataset in ``root`` that is not the one ``plan`` would write; never delete it."""
     info = read_dataset_info(root)
@@ -263,9 +276,7 @@ def _write(out_dir: Path, plan: _Plan, *, progress: bool) -> Path:
     write_dataset_info(partial, info)
     bar = tqdm(plan.sequences, desc=f"simulating {out_dir.name}", unit="seq", disable=not progress)
     for split, name, seed in bar:
-        sequence = SIMULATE[plan.kind](seed, config, **plan.sequence_kwargs)
-        write = _write_video_sequence if plan.kind in FORCE_FREE_KINDS else _write_force_sequence
-        write(partial / split / name, sequence)
+        WRITE[plan.kind](partial / split / name, SIMULATE[plan.kind](seed, config, **plan.sequence_kwargs))
     if out_dir.exists():
         out_dir.rmdir()  # empty, checked by the caller
     partial.rename(out_dir)

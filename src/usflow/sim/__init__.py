@@ -11,7 +11,8 @@ from usflow.sim.config import SIMULATOR_VERSION, PhantomConfig
 from usflow.sim.needle import CURVATURES, NeedleSequence, simulate_needle
 from usflow.sim.respiratory import RespiratorySequence, simulate_respiratory
 from usflow.sim.scene import PhantomScene, SimFrame
-from usflow.sim.sequences import SimSequence, simulate_palpation, simulate_scanning
+from usflow.sim.sequences import SimSequence, simulate_palpation, simulate_scanning, simulate_scanning_paired
 
 __all__ = ["SIMULATOR_VERSION", "PhantomConfig", "PhantomScene", "SimFrame", "SimSequence", "simulate_palpation", "simulate_scanning",
+           "simulate_scanning_paired",
            "CURVATURES", "NeedleSequence", "simulate_needle", "RespiratorySequence", "simulate_respiratory"]

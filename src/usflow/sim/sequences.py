@@ -1,6 +1,7 @@
-"""Sequence kinds of the thesis experiments (Ch. 4-5): palpation at one location and lateral scanning.
+"""Sequence kinds of the thesis experiments (Ch. 4-5): palpation at one location, lateral scanning, and a
+sweep repeated at several forces at identical probe positions (the paired scans of Section 5.3.2).
 
-Both render every frame with one :class:`~usflow.sim.scene.PhantomScene`, ground truth relative to
+Each renders every frame with one :class:`~usflow.sim.scene.PhantomScene`, ground truth relative to
 ``frames[0]`` (the reference; its flow is zero).
 """
 
@@ -15,12 +16,13 @@ import numpy as np
 from usflow.sim.config import PhantomConfig
 from usflow.sim.scene import PhantomScene, SimFrame
 
-__all__ = ["SimSequence", "simulate_palpation", "simulate_scanning", "palpation_forces"]
+__all__ = ["SimSequence", "simulate_palpation", "simulate_scanning", "simulate_scanning_paired", "palpation_forces"]
 
 
 @dataclass
 class SimSequence:
-    """kind: "palpation" | "scanning"; seed: the location; frames[0] is the reference (its flow is zero)."""
+    """kind: "palpation" | "scanning" | "scanning_paired" (one probe position of a paired sweep); seed: the
+    location; frames[0] is the reference (its flow is zero)."""
 
     kind: str
     seed: int
@@ -91,3 +93,34 @@ def simulate_scanning(seed: int, config: PhantomConfig = PhantomConfig(), *, n_f
     reference = (float(force_n), float(positions[0]))
     frames = [scene.render(force_n, float(x), reference=reference, time_s=i / frame_rate_hz) for i, x in enumerate(positions)]
     return SimSequence("scanning", int(seed), config, frames)
+
+
+def simulate_scanning_paired(seed: int, config: PhantomConfig = PhantomConfig(), *, n_positions: int = 12,
+                             step_mm: float = 1.0, forces=(2.0, 10.0), frame_rate_hz: float = 10.0,
+                             start_x_mm: float | None = None) -> list[SimSequence]:
+    """A lateral sweep of ``n_positions`` probe positions ``step_mm`` apart (default: centred on the location's
+    palpation position; else starting at ``start_x_mm``), repeated at each of ``forces`` (N, in order) at
+    identical positions: the paired scans of thesis Section 5.3.2 (e.g. 2 N and 10 N; every force 2–22 N for
+    testing). Returns one :class:`SimSequence` per position, kind ``"scanning_paired"``, its frames at
+    ``forces`` in order, ground truth relative to the first force at that position. The sweep at force ``j``
+    follows the one before: position ``p`` of it is acquired at ``t = (j · n_positions + p) / frame_rate_hz``."""
+    _require(isinstance(n_positions, Integral) and not isinstance(n_positions, bool) and n_positions >= 1,
+             "n_positions", "an int >= 1", n_positions)
+    step_mm, frame_rate_hz = _positive(step_mm, "step_mm"), _positive(frame_rate_hz, "frame_rate_hz")
+    forces = [float(f) for f in forces] if isinstance(forces, (list, tuple)) else forces
+    _require(isinstance(forces, list) and len(forces) >= 1
+             and all(math.isfinite(f) and 0 <= f <= config.max_force_n for f in forces),
+             "forces", f"a non-empty list of forces in [0, {config.max_force_n}] N", forces)
+    scene = PhantomScene(seed, config)
+    start = scene.location.palpation_x_mm - step_mm * (n_positions - 1) / 2 if start_x_mm is None else float(start_x_mm)
+    positions = start + step_mm * np.arange(n_positions)
+    extent = config.lateral_extent_mm
+    _require(bool(np.all(np.abs(positions) <= extent)), "the sweep (start_x_mm, step_mm, n_positions)",
+             f"within ±{extent} mm (PhantomConfig.lateral_extent_mm)", (positions[0], positions[-1]))
+    sequences = []
+    for p, x in enumerate(positions.tolist()):
+        reference = (forces[0], x)
+        frames = [scene.render(f, x, reference=reference, time_s=(j * n_positions + p) / frame_rate_hz)
+                  for j, f in enumerate(forces)]
+        sequences.append(SimSequence("scanning_paired", int(seed), config, frames))
+    return sequences

@@ -16,6 +16,7 @@ import torch
 from lightning.pytorch.loggers import TensorBoardLogger
 
 from usflow.eval.segmentation import SEGMENTATION_COLUMNS, force_bin, segmentation_metrics
+from usflow.eval.segmentation_figures import label_overlay
 from usflow.losses.segmentation import SegmentationLoss
 from usflow.models.unet import VesselSegmenter
 from usflow.registration import class_target
@@ -25,9 +26,6 @@ from usflow.tasks.test_results import CollectsTestResults
 __all__ = ["SegmentationTask"]
 
 PANEL_IMAGES = 4  # validation images in the TensorBoard panel
-# overlay colour (RGB) of each class index 1, 2, ... (vein or vessel: blue; artery: red)
-CLASS_COLOURS = ((0.2, 0.5, 1.0), (1.0, 0.25, 0.2))
-OVERLAY_OPACITY = 0.5
 
 
 class SegmentationTask(CollectsTestResults, L.LightningModule):
@@ -50,8 +48,11 @@ class SegmentationTask(CollectsTestResults, L.LightningModule):
         self.save_hyperparameters("name")
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
-        """Record how to rebuild the network without the config."""
-        checkpoint["segmenter"] = {"target": class_target(type(self.net)), "kwargs": self.net.config}
+        """Record how to rebuild the network without the config, and the image height it is trained at
+        (the datamodule's ``image_size``; ``usflow.segment`` resamples to it)."""
+        datamodule = getattr(self.trainer, "datamodule", None) if self._trainer is not None else None
+        checkpoint["segmenter"] = {"target": class_target(type(self.net)), "kwargs": self.net.config,
+                                   "image_size": getattr(datamodule, "image_size", None)}
 
     # ---------------------------------------------------------------------------------- training
 
@@ -104,14 +105,6 @@ class SegmentationTask(CollectsTestResults, L.LightningModule):
         images = batch["image"][:PANEL_IMAGES]
         truth, pred = self.net.targets(batch["mask"][:PANEL_IMAGES]), pred[:PANEL_IMAGES]
         grey = images.clamp(0, 1).expand(-1, 3, -1, -1)
-        rows = [torch.cat([g, _overlay(g, t), _overlay(g, p)], dim=-1) for g, t, p in zip(grey, truth, pred)]
+        rows = [torch.cat([g, label_overlay(g, t), label_overlay(g, p)], dim=-1) for g, t, p in zip(grey, truth, pred)]
         tb.experiment.add_image("val/input_truth_prediction", torch.cat(rows, dim=-2), global_step=self.global_step)
 
-
-def _overlay(rgb: torch.Tensor, classes: torch.Tensor) -> torch.Tensor:
-    """An RGB image ``(3, H, W)`` in [0, 1] with class indices ``(H, W)`` > 0 tinted by :data:`CLASS_COLOURS`."""
-    out = rgb
-    for k, colour in enumerate(CLASS_COLOURS, start=1):
-        tint = torch.tensor(colour, dtype=rgb.dtype, device=rgb.device).view(3, 1, 1)
-        out = torch.where(classes == k, (1 - OVERLAY_OPACITY) * rgb + OVERLAY_OPACITY * tint, out)
-    return out
