@@ -14,21 +14,16 @@ target moments (PhyDNet's constraint), as the largest absolute error per total d
 from __future__ import annotations
 
 import argparse
-import resource
 import time
 
 import numpy as np
 import torch
 
+from resources import peak_rss_mib
 from usflow.losses.synthesis import SynthesisLoss
 from usflow.models.phydnet import moment_loss, moment_matrix, moment_targets
 from usflow.models.phyugen import PhyUGen
 from usflow.synthesis.variable_stiffness import load_variable_stiffness
-
-
-def peak_rss_mib() -> float:
-    """The process's peak resident memory so far, MiB (Linux reports KiB)."""
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def moment_errors(checkpoint: str) -> None:

@@ -66,6 +66,7 @@ def tiny_dataset(tmp_path):
 
 def bench_script(name: str, monkeypatch):
     """``bench/<name>.py`` loaded as a module, and ``run(*argv)`` calling its ``main()`` with that command line."""
+    monkeypatch.syspath_prepend(str(BENCH))  # as when run as a script: its sibling modules import
     spec = importlib.util.spec_from_file_location(name, BENCH / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     monkeypatch.setitem(sys.modules, name, module)  # as importlib's recipe: dataclasses look it up

@@ -59,3 +59,36 @@ def test_the_best_checkpoint_rebuilds_the_segmenter(trained):
                          if k.startswith("net.")})
     assert record["target"] == "usflow.models.unet.VesselSegmenter" and record["image_size"] == 32
     assert net.predict(torch.rand(1, 1, 32, 32)).shape == (1, 32, 32)
+
+
+def test_table51_from_the_recipe_runs_of_two_training_sets(tmp_path):
+    """`train.py -m recipe=seg_table51 data.train_set=d2,d2_d10_kconst seed=0` (each job's stage composed as the recipe
+    does), then `eval.py task=segmentation`: one table row per training set, IoU per force bin."""
+    from omegaconf import OmegaConf
+
+    from usflow.baselines.opencv import DISRegistrar
+    from usflow.cli.recipe import stage_configs, stage_state
+    from usflow.cli.segmentation import evaluate_segmentation
+    from usflow.data.synthetic_export import export_synthetic
+    from usflow.synthesis import ConstantStiffness
+
+    from .conftest import write_tiny_dataset
+
+    root = write_tiny_dataset(tmp_path / "tiny")
+    kconst = export_synthetic(tmp_path / "kconst", root, ConstantStiffness(), DISRegistrar(), forces=[6.0, 14.0],
+                              progress=False)
+    stages = load_recipe(CONFIGS / "recipes" / "seg_table51.yaml")
+    data = [f"data.root={root}", f"data.synthetic.kconst={kconst}", "trainer.val_check_interval=2"]
+    for job, train_set in enumerate(("d2", "d2_d10_kconst")):
+        (cfg,) = stage_configs(CONFIGS, stages, [f"data.train_set={train_set}", "seed=0", *data, *TINY], tmp_path / "sweep" / str(job))
+        assert cfg.paths.output_dir == str(tmp_path / "sweep" / str(job) / "training") and stage_state(cfg) == "new"
+        train(cfg)
+        assert stage_state(cfg) == "done"  # a rerun of the command skips it
+    rows = evaluate_segmentation(OmegaConf.create({"paths": {"output_dir": str(tmp_path / "eval")},
+                                                   "segmentation": {"runs": str(tmp_path / "sweep"), "test_root": str(root),
+                                                                    "figure_sets": ["d2", "d2_d10_kconst"]}}))
+    assert [r["method"] for r in rows if r["pair_set"] == "all"] == ["d2", "d2_d10_kconst"]
+    table = (tmp_path / "eval" / "table51.md").read_text().splitlines()
+    assert table[0].startswith("| training set | seeds | vessel IoU, all | 2–6 N | 8–12 N |")
+    assert table[2].startswith("| d2 | 1 | ") and table[3].startswith("| d2_d10_kconst | 1 | ")
+    assert (tmp_path / "eval" / "fig58_prediction.png").stat().st_size > 0
