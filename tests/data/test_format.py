@@ -165,3 +165,56 @@ def test_sequence_json_must_be_an_object(tiny_dataset):
     (_first_seq(tiny_dataset) / "sequence.json").write_text("[1, 2]")
     with pytest.raises(DatasetFormatError, match=r"seq_00/sequence\.json: expected a JSON object, got list"):
         read_dataset(tiny_dataset)
+
+
+# ----------------------------------------------------------------------- region.png: the imaging-region mask
+
+
+def test_region_round_trip(tmp_path):
+    from usflow.data.format import DatasetInfo, write_dataset_info
+
+    root = tmp_path / "with_region"
+    write_dataset_info(root, DatasetInfo((32, 48), 0.2, kind="clip"))
+    region = np.zeros((32, 48), bool)
+    region[4:20, 8:40] = True
+    write_sequence(root / "test" / "scan", [np.full((32, 48), 7, np.uint8)] * 2, None, time_s=[0.0, 0.1],
+                   region=region)
+    on_disk = np.asarray(Image.open(root / "test" / "scan" / "region.png"))
+    assert on_disk.dtype == np.uint8 and set(np.unique(on_disk)) == {0, 255}
+    seq = read_dataset(root).split("test")[0]
+    assert seq.has_region and seq.load_region().dtype == bool
+    np.testing.assert_array_equal(seq.load_region(), region)
+
+
+def test_a_sequence_without_region(tiny_dataset):
+    seq = read_dataset(tiny_dataset).split("train")[0]
+    assert not seq.has_region
+    with pytest.raises(DatasetFormatError, match=r"seq_00/region\.png: missing \(this sequence has no imaging-region mask\)"):
+        seq.load_region()
+
+
+def test_region_of_another_size_is_refused(tiny_dataset):
+    Image.fromarray(np.zeros((32, 32), np.uint8)).save(_first_seq(tiny_dataset) / "region.png")
+    with pytest.raises(DatasetFormatError, match=r"seq_00/region\.png: image is 32x32, dataset.json says 64x64"):
+        read_dataset(tiny_dataset)
+
+
+def test_region_with_other_values_or_colour_is_refused(tiny_dataset):
+    path = _first_seq(tiny_dataset) / "region.png"
+    Image.fromarray(np.full((64, 64), 1, np.uint8)).save(path)
+    with pytest.raises(DatasetFormatError, match=r"region\.png: an imaging-region mask holds only 0 \(outside\) and "
+                                                 r"255 \(inside\), found 1"):
+        read_dataset(tiny_dataset)
+    Image.fromarray(np.zeros((64, 64, 3), np.uint8)).save(path)
+    with pytest.raises(DatasetFormatError, match=r"region\.png: expected 8-bit grayscale"):
+        read_dataset(tiny_dataset)
+
+
+def test_clip_kind_is_force_free(tiny_dataset):
+    root = _force_free_dataset(tiny_dataset, "clip")
+    _rewrite_meta(root, ["frame", "time_s"], [[i, 0.04 * i] for i in range(6)])
+    ds = read_dataset(root)
+    seq = ds.split("train")[0]
+    assert ds.info.kind == "clip" and not ds.info.has_forces and seq.force_n is None
+    with pytest.raises(DatasetFormatError, match=r"seq_00/meta\.csv: has no force_n"):
+        seq.require_forces()

@@ -11,6 +11,8 @@ Layout (documented for users in ``data/README.md``)::
     <root>/<split>/<sequence>/shaft.csv           optional, frame,x,y: the needle shaft, entry → tip, per frame
     <root>/<split>/<sequence>/sequence.json       optional, a JSON object of facts about the sequence
                                                   (e.g. "rate_bpm" of a respiratory clip, "curvature" of a needle)
+    <root>/<split>/<sequence>/region.png          optional, uint8 0/255 (H, W): the imaging region (255 = B-mode
+                                                  pixels, 0 = background, burned-in annotations, colour bars)
 
 Reading validates everything up front; any problem raises :class:`DatasetFormatError` with one line
 naming the file and what was expected.
@@ -33,7 +35,7 @@ OPTIONAL_COLUMNS = ("time_s", "probe_x_mm")
 # Sequence kinds (dataset.json "kind"). Force-indexed kinds need force_n in meta.csv; force-free kinds
 # (video with no probe force) need time_s instead. A dataset without "kind" is force-indexed.
 FORCE_INDEXED_KINDS = ("palpation", "scanning", "scanning_paired")
-FORCE_FREE_KINDS = ("respiratory", "needle")
+FORCE_FREE_KINDS = ("respiratory", "needle", "clip")  # clip: an imported scan without a force log
 SPLITS = ("train", "val", "test")
 MASK_LABELS = {0: "background", 1: "vein", 2: "artery"}
 
@@ -80,6 +82,7 @@ class SequenceInfo:
     probe_x_mm: np.ndarray | None = None  # (N,)
     has_masks: bool = False
     has_flow: bool = False
+    has_region: bool = False  # region.png: the imaging region, one mask for every frame
     needle_tips: np.ndarray | None = field(default=None, repr=False)  # (N, 2) x, y pixels; NaN where absent
     needle_shafts: list[np.ndarray] | None = field(default=None, repr=False)  # N arrays (K, 2) x, y px; (0, 2) where absent
     attributes: dict = field(default_factory=dict)  # sequence.json
@@ -99,6 +102,16 @@ class SequenceInfo:
 
     def flow_path(self, i: int) -> Path:
         return self.path / "flow" / f"{int(self.frames[i]):06d}.npy"
+
+    @property
+    def region_path(self) -> Path:
+        return self.path / "region.png"
+
+    def load_region(self) -> np.ndarray:
+        """The imaging region, bool ``(H, W)`` (True on B-mode pixels); a one-line error when the sequence has none."""
+        if not self.has_region:
+            raise DatasetFormatError(f"{self.region_path}: missing (this sequence has no imaging-region mask)")
+        return np.asarray(Image.open(self.region_path), dtype=np.uint8) > 0
 
     def load_image(self, i: int) -> np.ndarray:
         """Frame ``i`` (row index into the table) as float32 ``(H, W)`` in [0, 1]."""
@@ -156,11 +169,13 @@ def write_sequence(
     needle_tips: np.ndarray | None = None,
     needle_shafts: list[np.ndarray] | None = None,
     attributes: dict | None = None,
+    region: np.ndarray | None = None,
 ) -> None:
     """Write one sequence folder. ``images``/``masks``: uint8 ``(H, W)``; ``flows``: ``(H, W, 2)`` (NaN where
     undefined); ``force_n``: ``None`` for a force-free kind (then give ``time_s``); ``needle_tips``: ``(N, 2)``
     x, y px (NaN rows are left out of needle.csv); ``needle_shafts``: N arrays ``(K, 2)`` x, y px; ``attributes``:
-    sequence.json (JSON-serialisable facts about the sequence)."""
+    sequence.json (JSON-serialisable facts about the sequence); ``region``: the imaging region ``(H, W)`` (bool or
+    non-zero inside), written as region.png (0/255)."""
     if seq_dir.exists() and any(seq_dir.iterdir()):
         raise FileExistsError(f"{seq_dir}: already exists and is not empty; refusing to overwrite it")
     (seq_dir / "frames").mkdir(parents=True, exist_ok=True)
@@ -178,6 +193,8 @@ def write_sequence(
                    ((i, float(x), float(y)) for i, (x, y) in enumerate(tips) if np.isfinite([x, y]).all()))
     if attributes is not None:
         (seq_dir / "sequence.json").write_text(json.dumps(attributes, indent=2) + "\n")
+    if region is not None:
+        Image.fromarray(np.where(np.asarray(region) > 0, 255, 0).astype(np.uint8)).save(seq_dir / "region.png")
     if needle_shafts is not None:
         _write_csv(seq_dir / "shaft.csv", ["frame", "x", "y"],
                    ((i, float(x), float(y)) for i, shaft in enumerate(needle_shafts) for x, y in np.asarray(shaft)))
@@ -260,11 +277,14 @@ def _read_sequence(seq_dir: Path, split: str, info: DatasetInfo) -> SequenceInfo
         probe_x_mm=columns.get("probe_x_mm"),
         has_masks=(seq_dir / "masks").is_dir(),
         has_flow=(seq_dir / "flow").is_dir(),
+        has_region=(seq_dir / "region.png").exists(),
         needle_tips=_read_needle(seq_dir / "needle.csv", frames, info.image_size),
         needle_shafts=_read_shafts(seq_dir / "shaft.csv", frames),
         attributes=_read_attributes(seq_dir / "sequence.json"),
     )
     h, w = info.image_size
+    if seq.has_region:
+        _check_region(seq.region_path, (h, w))
     for i in range(len(seq)):
         _check_png(seq.frame_path(i), (h, w))
         if seq.has_masks:
@@ -363,6 +383,15 @@ def _check_png(path: Path, size: tuple[int, int]) -> None:
         raise DatasetFormatError(f"{path}: expected 8-bit grayscale (PNG mode 'L'), got mode {mode!r}")
     if (h, w) != size:
         raise DatasetFormatError(f"{path}: image is {h}x{w}, dataset.json says {size[0]}x{size[1]}")
+
+
+def _check_region(path: Path, size: tuple[int, int]) -> None:
+    """region.png: an 8-bit grayscale PNG of the frames' size holding only 0 and 255."""
+    _check_png(path, size)
+    values = np.unique(np.asarray(Image.open(path)))
+    if not set(values.tolist()) <= {0, 255}:
+        raise DatasetFormatError(f"{path}: an imaging-region mask holds only 0 (outside) and 255 (inside), "
+                                 f"found {', '.join(str(v) for v in values[:6])}")
 
 
 def _check_flow_file(path: Path, size: tuple[int, int]) -> None:

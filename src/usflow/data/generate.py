@@ -31,7 +31,7 @@ log = logging.getLogger(__name__)
 
 SIMULATE = {"palpation": simulate_palpation, "scanning": simulate_scanning, "scanning_paired": simulate_scanning_paired,
             "respiratory": simulate_respiratory, "needle": simulate_needle}
-KINDS = FORCE_INDEXED_KINDS + FORCE_FREE_KINDS
+KINDS = tuple(SIMULATE)  # the simulated kinds (an imported "clip" is not one)
 GENERATOR_NAME = "usflow.sim"
 SEED_STRIDE = 100003  # simulator seeds per data seed
 FRESH_TEST_SEED_BASE = 1_000_000_000  # simulator seeds from here on are reserved for the fresh test set
