@@ -2,6 +2,7 @@
 # python eval.py task=respiratory|needle [video.root=DIR] [ckpt_path=...]   (the video applications, below)
 # python eval.py task=synthesis [synthesis.checkpoint=PHYUGEN.ckpt] [synthesis.data.root=DIR]   (K_const / K_var)
 # python eval.py task=segmentation segmentation.runs=<multirun dir>   (Table 5.1 from the seg_table51 runs)
+# python eval.py task=registration_unlabeled data.root=DIR [rows=[dis,farneback]] [ckpt_path=weights/uraft.pt]   (real clips: no ground truth)
 defaults:
   - data: palpation_pairs
   - model@methods.identity: identity
@@ -30,7 +31,7 @@ defaults:
   - _self_   # last: the values below override the groups'
 
 task_name: eval
-task: registration   # which experiment's table to write: registration | respiratory | needle | synthesis | segmentation
+task: registration   # which experiment's table to write: registration | registration_unlabeled | respiratory | needle | synthesis | segmentation
 ckpt_path: null      # trained U-RAFT checkpoint(s): a path or [a.ckpt, b.ckpt]; each adds a row per pair set
 ckpt_num_iters: null   # RAFT update iterations at test; null = as trained (more did not help on the phantom)
 seed: 12345
@@ -80,6 +81,15 @@ respiratory:
   write_video: true       # first sequence: an mp4 and an image strip of the compensation per method
 needle:
   gap: 5                  # frames between the annotated frame and the target frame (as the thesis)
+
+# task=registration_unlabeled: cfg.rows of the methods above (null: all that register images alone) and every
+# ckpt_path, on the consecutive frames of each sequence of data.root (any usflow dataset, e.g. python import.py),
+# scored inside region.png (the whole frame without one) without ground truth (src/usflow/eval/unlabeled.py)
+unlabeled:
+  split: test          # the split of data.root whose sequences are evaluated
+  chain_length: 10     # K: the drift column chains K consecutive flows (windows every K frames) against frame t+K → t
+  image_size: null     # null: register at the stored size; a height in px: frames resampled by area (the region
+                       # nearest), e.g. 256 for speed on large real frames; px columns are then in resampled pixels
 
 # task=synthesis: images and masks at each force from every test location's 2 N / 10 N pair (thesis Section 5.3.1)
 synthesis:

@@ -142,8 +142,8 @@ def test_eval_runs_the_chosen_rows_only(tiny_dataset, tmp_path):
 
 
 def test_eval_rejects_unknown_task(tmp_path):
-    cfg = _compose("eval", ["task=segmentation"], tmp_path)
-    with pytest.raises(ValueError, match="task='segmentation': expected one of registration"):
+    cfg = _compose("eval", ["task=tracking"], tmp_path)
+    with pytest.raises(ValueError, match="task='tracking': expected one of registration"):
         evaluate(cfg)
 
 

@@ -17,7 +17,7 @@ from usflow.eval.tables import DIFFERENCE_COLUMNS, difference_rows, summarise, w
 from usflow.registration import load_registrar, read_checkpoint
 from usflow.tasks.registration import RegistrationTask
 
-TASKS = ("registration", "respiratory", "needle", "synthesis", "segmentation")
+TASKS = ("registration", "registration_unlabeled", "respiratory", "needle", "synthesis", "segmentation")
 
 
 def evaluate(cfg: DictConfig) -> list[dict]:
@@ -25,7 +25,8 @@ def evaluate(cfg: DictConfig) -> list[dict]:
     ``<task>_differences.md/.csv`` (:func:`write_results`); return the first table's rows. ``task=respiratory`` and
     ``task=needle`` run the video applications instead (:mod:`usflow.cli.applications`), ``task=synthesis`` the
     force-conditioned synthesis (:mod:`usflow.cli.synthesis`), ``task=segmentation`` Table 5.1 from trained
-    segmentation runs (:mod:`usflow.cli.segmentation`)."""
+    segmentation runs (:mod:`usflow.cli.segmentation`), ``task=registration_unlabeled`` the label-free comparison on
+    a dataset's clips (:mod:`usflow.cli.unlabeled`)."""
     if cfg.task not in TASKS:
         raise ValueError(f"task={cfg.task!r}: expected one of {', '.join(TASKS)}")
     L.seed_everything(cfg.seed, workers=True)
@@ -37,6 +38,10 @@ def evaluate(cfg: DictConfig) -> list[dict]:
         from usflow.cli.segmentation import evaluate_segmentation
 
         return evaluate_segmentation(cfg)
+    if cfg.task == "registration_unlabeled":
+        from usflow.cli.unlabeled import evaluate_unlabeled
+
+        return evaluate_unlabeled(cfg)
     if cfg.task != "registration":
         from usflow.cli.applications import evaluate_needle, evaluate_respiratory
 

@@ -33,14 +33,16 @@ def photometric_gain(reference: torch.Tensor, deformed: torch.Tensor, flow: torc
     return ssim(warp(reference, flow), deformed) - ssim(reference, deformed)
 
 
-def forward_backward_error(forward: torch.Tensor, backward: torch.Tensor) -> torch.Tensor:
+def forward_backward_error(forward: torch.Tensor, backward: torch.Tensor, region: torch.Tensor | None = None) -> torch.Tensor:
     """Mean ‖u(x) + v(x + u(x))‖ px per pair ``(B,)``, over the pixels whose source x + u(x) is inside the image
-    (NaN if none): ``forward`` u registers the pair, ``backward`` v the swapped pair; 0 when v inverts u."""
+    (and that lie in ``region`` ``(B, H, W)`` bool, e.g. the imaging region, when given; NaN if none): ``forward``
+    u registers the pair, ``backward`` v the swapped pair; 0 when v inverts u."""
     if forward.ndim != 4 or forward.shape[1] != 2 or forward.shape != backward.shape:
         raise ValueError(f"forward, backward: expected two flows (B, 2, H, W) of one shape, got "
                          f"{tuple(forward.shape)} and {tuple(backward.shape)}")
     round_trip = compose(backward, forward)  # u(x) + v(x + u(x)): where x lands after going there and back
-    return end_point_error(round_trip, torch.zeros_like(round_trip), source_inside(forward))
+    inside = source_inside(forward)
+    return end_point_error(round_trip, torch.zeros_like(round_trip), inside if region is None else inside & region)
 
 
 def selection_terms(

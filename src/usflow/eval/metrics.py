@@ -23,20 +23,25 @@ def ssim(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return _ssim(a.float(), b.float(), data_range=1.0, size_average=False, win_size=SSIM_WIN)
 
 
-def end_point_error(flow: torch.Tensor, gt: torch.Tensor, region: torch.Tensor | None = None) -> torch.Tensor:
-    """Mean ‖flow − gt‖ per pair over ``region`` ``(B, H, W)`` bool (all pixels if None) where the ground truth
-    is defined (not NaN); NaN if that is empty."""
-    err = torch.linalg.vector_norm(flow - gt, dim=1)
-    region = torch.ones_like(err, dtype=torch.bool) if region is None else region
-    region = region & err.isfinite()
+def region_mean(values: torch.Tensor, region: torch.Tensor | None = None) -> torch.Tensor:
+    """Mean of per-pixel ``values`` ``(B, H, W)`` per image ``(B,)`` over ``region`` ``(B, H, W)`` bool (all pixels
+    if None) where they are finite; NaN where that is empty."""
+    region = values.isfinite() if region is None else region & values.isfinite()
     count = region.sum(dim=(1, 2))
-    total = torch.where(region, err, torch.zeros_like(err)).sum(dim=(1, 2))
+    total = torch.where(region, values, torch.zeros_like(values)).sum(dim=(1, 2))
     return torch.where(count > 0, total / count.clamp(min=1), torch.full_like(total, float("nan")))
 
 
-def folding_percent(flow: torch.Tensor) -> torch.Tensor:
-    """Percentage of pixels with non-positive Jacobian determinant, per pair."""
-    return (jacobian_determinant(flow) <= 0).float().mean(dim=(1, 2)) * 100.0
+def end_point_error(flow: torch.Tensor, gt: torch.Tensor, region: torch.Tensor | None = None) -> torch.Tensor:
+    """Mean ‖flow − gt‖ per pair over ``region`` ``(B, H, W)`` bool (all pixels if None) where the ground truth
+    is defined (not NaN); NaN if that is empty."""
+    return region_mean(torch.linalg.vector_norm(flow - gt, dim=1), region)
+
+
+def folding_percent(flow: torch.Tensor, region: torch.Tensor | None = None) -> torch.Tensor:
+    """Percentage of pixels with non-positive Jacobian determinant, per pair, over ``region`` ``(B, H, W)`` bool
+    (all pixels if None; NaN where it is empty)."""
+    return region_mean((jacobian_determinant(flow) <= 0).float(), region) * 100.0
 
 
 def vessel_iou(mask_reference: torch.Tensor, mask_deformed: torch.Tensor, flow: torch.Tensor) -> torch.Tensor:
