@@ -3,6 +3,7 @@
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -78,3 +79,10 @@ def test_generate_synthetic_kvar_writes_a_readable_dataset(trained, tmp_path):
     sequence = dataset.split("train")[0]
     assert dataset.info.generator["method"] == "kvar" and sequence.force_n.tolist() == [4.0, 12.0]
     assert sequence.has_masks and torch.from_numpy(sequence.load_image(1)).shape == (64, 64)
+    # dataset.branch=flow: the flow branch's warp(I_2N, u'), the warp its masks are made with
+    flow_branch = read_dataset(generate(compose_config(CONFIGS, "generate", [
+        *overrides, f"out_dir={tmp_path / 'kvar_flow'}", "dataset.branch=flow"], tmp_path)))
+    assert flow_branch.info.generator["method"] == "kvar_flow_branch"
+    other = flow_branch.split("train")[0]
+    assert np.array_equal(other.load_mask(1), sequence.load_mask(1))  # the same masks, other images
+    assert not np.array_equal(other.load_image(1), sequence.load_image(1))

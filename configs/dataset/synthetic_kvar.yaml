@@ -11,4 +11,5 @@ registrar:            # the pairs' flows: the U-RAFT network alone
 splits: [train]       # the source's splits to export (the same split names are written)
 forces: [4, 6, 8, 12, 14, 16, 18, 20, 22]
 image_size: 128          # Phy-UGen's training size
+branch: image            # image: the image branch's I'_img (the thesis's K_var); flow: warp(I_2N, u'), the image the masks move with
 pair: {reference_force_n: 2.0, deformed_force_n: 10.0, tolerance_n: 1.0}

@@ -120,3 +120,15 @@ def test_the_datamodule_refuses_a_missing_synthetic_folder_in_one_line(paired, t
         dm.setup()
     with pytest.raises(ValueError, match="train_set: expected one of"):
         SegmentationDataModule(str(paired[0]), train_set="everything")
+
+
+def test_every_synthetic_set_has_a_generate_command_and_a_folder_in_the_config():
+    from pathlib import Path
+
+    from omegaconf import OmegaConf
+
+    from usflow.data.segmentation_sets import SYNTHETIC_SETS
+
+    config = OmegaConf.load(Path(__file__).resolve().parents[2] / "configs" / "data" / "paired_segmentation.yaml")
+    used = {spec.synthetic for spec in TRAINING_SETS.values() if spec.synthetic is not None}
+    assert used == set(SYNTHETIC_SETS) == set(config.synthetic) and config.train_set in TRAINING_SETS

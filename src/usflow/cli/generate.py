@@ -51,7 +51,8 @@ def _synthetic(cfg: DictConfig) -> Path:
         if not cfg.checkpoint:
             raise ValueError("checkpoint: dataset=synthetic_kvar needs a trained Phy-UGen (checkpoint=PATH, "
                              "python train.py model=phyugen)")
-        generator, record = load_variable_stiffness(cfg.checkpoint), {"checkpoint": str(Path(cfg.checkpoint).resolve())}
+        generator = load_variable_stiffness(cfg.checkpoint, branch=settings.branch)
+        record = {"checkpoint": str(Path(cfg.checkpoint).resolve())}
     else:
         generator, record = ConstantStiffness(), {}
     source = cfg.source

@@ -24,7 +24,7 @@ from usflow.data.generate import (
     recorded_simulator_version,
 )
 from usflow.data.known_motion import KnownMotion, KnownMotionDataset
-from usflow.data.segmentation_sets import TRAINING_SETS, training_set
+from usflow.data.segmentation_sets import SYNTHETIC_SETS, TRAINING_SETS, training_set
 from usflow.data.synthesis import RegisteredWindows, SynthesisLocations
 from usflow.data.synthetic import SyntheticWarpDataset, WarpDistribution
 from usflow.data.teacher import teacher_labels
@@ -361,7 +361,7 @@ class SegmentationDataModule(UltrasoundDataModule):
         if needed is not None and not Path(self.synthetic.get(needed) or "").is_dir():
             raise FileNotFoundError(
                 f"data.synthetic.{needed}={self.synthetic.get(needed)}: no such folder (train_set={self.train_set} "
-                f"needs it: python generate.py dataset=synthetic_{needed} source={self.data_root} out_dir=DIR)")
+                f"needs it: python generate.py {SYNTHETIC_SETS[needed]} source={self.data_root} out_dir=DIR)")
 
     def build(self, split: str) -> Dataset:
         if split == "train" and self.train_set is not None:

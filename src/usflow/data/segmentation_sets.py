@@ -7,7 +7,10 @@ A set (:data:`TRAINING_SETS`, chosen by ``data.train_set``) is
 - ``d2_d10_kconst``, ``d2_d10_kvar``: both, with the synthetic images and masks at 4, 6, 8, 12, …, 22 N that
   K_const or K_var made from the same training pairs (``python generate.py dataset=synthetic_kconst|synthetic_kvar``);
 - ``d2_d10_elastic``: both, every sample deformed online by MONAI's ``Rand2DElasticd`` with probability
-  ``prob`` (the thesis's random elastic baseline): image bilinear, mask nearest.
+  ``prob`` (the thesis's random elastic baseline): image bilinear, mask nearest;
+- ``d2_d10_kvar_flow`` (beyond the thesis): both, with K_var's flow-branch images ``warp(I_2N, u')``, the very
+  warp its masks are made with (``generate.py dataset=synthetic_kvar dataset.branch=flow``), where the
+  thesis's K_var pairs the image branch's image with that mask.
 
 Every set trains for the same number of steps (the experiment's ``trainer.max_steps``), so a larger set is seen
 fewer times, not for longer.
@@ -26,14 +29,19 @@ from torch.utils.data import ConcatDataset, Dataset
 from usflow.data.datasets import SegmentationDataset
 from usflow.data.format import SequenceInfo
 
-__all__ = ["TrainingSet", "TRAINING_SETS", "ElasticAugmented", "training_set"]
+__all__ = ["TrainingSet", "TRAINING_SETS", "SYNTHETIC_SETS", "ElasticAugmented", "training_set"]
 
 REAL_FORCES_N = (2.0, 10.0)  # the paired scans' forces
+# synthetic set → the generate.py arguments that write it from the paired scans (source=DIR out_dir=DIR besides)
+SYNTHETIC_SETS = {"kconst": "dataset=synthetic_kconst dataset.image_size=128",
+                  "kvar": "dataset=synthetic_kvar checkpoint=PHYUGEN.ckpt",
+                  "kvar_flow": "dataset=synthetic_kvar dataset.branch=flow checkpoint=PHYUGEN.ckpt"}
 
 
 @dataclass(frozen=True)
 class TrainingSet:
-    """``real_forces``: which real images (N); ``synthetic``: the synthetic set added ("kconst", "kvar" or None);
+    """``real_forces``: which real images (N); ``synthetic``: the synthetic set added (a :data:`SYNTHETIC_SETS` key
+    or None);
     ``elastic``: random elastic deformation applied online."""
 
     real_forces: tuple[float, ...]
@@ -48,6 +56,7 @@ TRAINING_SETS = {
     "d2_d10_kconst": TrainingSet(REAL_FORCES_N, synthetic="kconst"),
     "d2_d10_kvar": TrainingSet(REAL_FORCES_N, synthetic="kvar"),
     "d2_d10_elastic": TrainingSet(REAL_FORCES_N, elastic=True),
+    "d2_d10_kvar_flow": TrainingSet(REAL_FORCES_N, synthetic="kvar_flow"),
 }
 
 
