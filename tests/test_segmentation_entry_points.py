@@ -1,6 +1,7 @@
 """U-Net segmentation end to end on the tiny dataset: `train.py model=unet data=segmentation` (its recipe's
 experiment, composed with Hydra) trains, validates by vessel IoU, tests by force bin and writes the results table."""
 
+import re
 from pathlib import Path
 
 import pytest
@@ -89,6 +90,7 @@ def test_table51_from_the_recipe_runs_of_two_training_sets(tmp_path):
                                                                     "figure_sets": ["d2", "d2_d10_kconst"]}}))
     assert [r["method"] for r in rows if r["pair_set"] == "all"] == ["d2", "d2_d10_kconst"]
     table = (tmp_path / "eval" / "table51.md").read_text().splitlines()
-    assert table[0].startswith("| training set | seeds | vessel IoU, all | 2–6 N | 8–12 N |")
-    assert table[2].startswith("| d2 | 1 | ") and table[3].startswith("| d2_d10_kconst | 1 | ")
+    assert table[0].startswith("| training set | seeds | val vessel IoU (2, 10 N) | vessel IoU, all | 2–6 N | 8–12 N |")
+    assert re.match(r"\| d2 \| 1 \| 0\.\d{3} \| 0\.\d{3} \| ", table[2])  # the run's validation score, then the test's
+    assert table[3].startswith("| d2_d10_kconst | 1 | 0.")
     assert (tmp_path / "eval" / "fig58_prediction.png").stat().st_size > 0

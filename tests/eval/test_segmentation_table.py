@@ -93,11 +93,12 @@ def test_pivot_tables_have_one_row_per_training_set(multirun, tmp_path):
     paths = write_table51(table51(collect_runs(multirun)), tmp_path / "out")
     assert [p.name for p in paths] == ["table51.md", "table51.csv", "table51_classes.md", "table51_classes.csv"]
     lines = paths[0].read_text().splitlines()
-    assert lines[0] == "| training set | seeds | vessel IoU, all | 2–6 N | 8–12 N | 14–18 N | 20–22 N |"
+    assert lines[0] == ("| training set | seeds | val vessel IoU (2, 10 N) | vessel IoU, all | 2–6 N | 8–12 N | 14–18 N "
+                        "| 20–22 N |")
     # d2 per bin: (0.8, 0.9, 1.0), (0.65, 0.75, 0.85), (0.55, 0.65, 0.75), (0.4, 0.5, 0.6): std 0.1 each
-    assert lines[2] == "| d2 | 3 | 0.700 ± 0.100 | 0.900 ± 0.100 | 0.750 ± 0.100 | 0.650 ± 0.100 | 0.500 ± 0.100 |"
-    assert lines[3] == "| d2_d10_kvar | 2 | 0.820 ± 0.028 | 0.910 ± 0.014 | 0.860 ± 0.014 | 0.770 ± 0.028 | 0.740 ± 0.057 |"
-    assert lines[4] == "| custom | 1 | 0.500 | 0.600 | 0.550 | 0.450 | 0.400 |" and len(lines) == 5
+    assert lines[2] == "| d2 | 3 |  | 0.700 ± 0.100 | 0.900 ± 0.100 | 0.750 ± 0.100 | 0.650 ± 0.100 | 0.500 ± 0.100 |"
+    assert lines[3] == "| d2_d10_kvar | 2 |  | 0.820 ± 0.028 | 0.910 ± 0.014 | 0.860 ± 0.014 | 0.770 ± 0.028 | 0.740 ± 0.057 |"
+    assert lines[4] == "| custom | 1 |  | 0.500 | 0.600 | 0.550 | 0.450 | 0.400 |" and len(lines) == 5
     with open(paths[1], newline="") as fh:
         table = {r["train_set"]: r for r in csv.DictReader(fh)}
     assert float(table["d2_d10_kvar"]["vessel_iou 20–22 N"]) == pytest.approx(0.74)
@@ -107,6 +108,25 @@ def test_pivot_tables_have_one_row_per_training_set(multirun, tmp_path):
     assert classes[0] == "| training set | seeds | vein IoU, all | artery IoU, all | vessel Dice, all |"
     assert classes[2] == "| d2 | 3 | 0.600 ± 0.100 | 0.500 ± 0.100 | 0.800 ± 0.100 |"
     assert classes[4] == "| custom | 1 |  |  | 0.600 |"  # a two-class net has no vein or artery IoU
+
+
+def _checkpoint_record(run: Path, score: float) -> None:
+    """checkpoints/last.ckpt as Lightning writes it: the ModelCheckpoint states under "callbacks"."""
+    (run / "checkpoints").mkdir()
+    callbacks = {"ModelCheckpoint{'monitor': 'val/vessel_iou'}": {"monitor": "val/vessel_iou", "best_model_score": torch.tensor(score)},
+                 "ModelCheckpoint{'monitor': None}": {"monitor": None, "best_model_score": None}}
+    torch.save({"callbacks": callbacks, "global_step": 600}, run / "checkpoints" / "last.ckpt")
+
+
+def test_the_validation_score_of_each_run_enters_the_table(multirun, tmp_path):
+    for k, score in ((1, 0.90), (2, 0.80), (4, 0.85)):  # the three d2 seeds
+        _checkpoint_record(multirun / str(k), score)
+    rows = table51(collect_runs(multirun))
+    d2 = next(r for r in rows if r["method"] == "d2" and r["pair_set"] == "all")
+    assert d2["val_vessel_iou"] == pytest.approx(0.85) and d2["val_vessel_iou_std"] == pytest.approx(0.05)
+    assert all("val_vessel_iou" not in r for r in rows if r["method"] != "d2")
+    lines = write_table51(rows, tmp_path)[0].read_text().splitlines()
+    assert lines[2].startswith("| d2 | 3 | 0.850 ± 0.050 | 0.700 ± 0.100 |")
 
 
 def test_unfinished_and_foreign_runs_are_skipped_with_a_warning(multirun, caplog):
@@ -181,7 +201,7 @@ def test_eval_task_segmentation_writes_the_tables_and_figures(tmp_path, monkeypa
     rows = evaluate(cfg)
     out = tmp_path / "out"
     assert [(r["method"], r["n_seeds"]) for r in rows if r["pair_set"] == "all"] == [("d2", 2), ("d2_d10_kvar", 1)]
-    assert (out / "table51.md").read_text().splitlines()[2].startswith("| d2 | 2 | 0.650 ± 0.071 |")
+    assert (out / "table51.md").read_text().splitlines()[2].startswith("| d2 | 2 |  | 0.650 ± 0.071 |")
     for name in ("table51.csv", "table51_classes.md", "table51_classes.csv"):
         assert (out / name).stat().st_size > 0
     for name in ("iou_by_force.png", "fig58_prediction.png"):

@@ -37,6 +37,7 @@ SEGMENTATION_COLUMNS = {
     "iou_vein": ("vein IoU", "{:.3f}"),
     "iou_artery": ("artery IoU", "{:.3f}"),
     "force": ("mean force N", "{:.1f}"),
+    "val_vessel_iou": ("val vessel IoU", "{:.3f}"),  # the chosen checkpoint's validation score (Table 5.1)
 }
 
 

@@ -16,6 +16,7 @@ import logging
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+import torch
 from omegaconf import OmegaConf
 
 from usflow.data.segmentation_sets import TRAINING_SETS
@@ -23,13 +24,14 @@ from usflow.eval.segmentation import FORCE_BINS, SEGMENTATION_COLUMNS, force_bin
 from usflow.eval.statistics import SEED_SUFFIX, merge_seeds
 from usflow.eval.tables import format_cell
 
-__all__ = ["BIN_NAMES", "find_runs", "read_runs", "collect_runs", "table51", "write_table51"]
+__all__ = ["BIN_NAMES", "find_runs", "read_runs", "validation_score", "collect_runs", "table51", "write_table51"]
 
 log = logging.getLogger(__name__)
 
 BIN_NAMES = tuple(force_bin(low) for low, _ in FORCE_BINS)  # the force bins' pair-set names ("2–6 N", …), in order
 PAIR_SETS = ("all", *BIN_NAMES)  # the pair sets of a segmentation test, in table order
 TEXT_COLUMNS = ("method", "pair_set")  # results.csv columns that are not numbers
+LAST_CHECKPOINT = Path("checkpoints") / "last.ckpt"  # a run's final state, with its checkpoint record
 
 
 def find_runs(folders: str | Path | Sequence[str | Path]) -> dict[tuple[str, int], Path]:
@@ -77,16 +79,33 @@ def _run_key(config: Path) -> tuple[str, int] | None:
 
 def read_runs(runs: Mapping[tuple[str, int], Path]) -> list[dict]:
     """The ``results.csv`` rows of :func:`find_runs`'s runs, each named ``<train_set>_seed<seed>``: ``pair_set``,
-    ``n_pairs`` (int) and every metric present (float; an empty cell is left out)."""
+    ``n_pairs`` (int), every metric present (float; an empty cell is left out) and the run's ``val_vessel_iou``
+    (:func:`validation_score`) when its checkpoint records one."""
     rows = []
     for (train_set, seed), run in runs.items():
+        score = validation_score(run)
         with open(run / "results.csv", newline="") as fh:
             for record in csv.DictReader(fh):
                 row = {k: v for k, v in record.items() if k in TEXT_COLUMNS}
                 row.update({k: float(v) for k, v in record.items() if k not in TEXT_COLUMNS and v not in ("", None)})
                 row.update(method=f"{train_set}_seed{seed}", n_pairs=int(row["n_pairs"]))
+                if score is not None:
+                    row["val_vessel_iou"] = score
                 rows.append(row)
     return rows
+
+
+def validation_score(run: Path) -> float | None:
+    """The validation vessel IoU of a run's chosen checkpoint: the best score its ``ModelCheckpoint`` recorded in
+    ``checkpoints/last.ckpt`` — what a user picks a training set by, since it needs no test labels. None when the
+    run has no such checkpoint."""
+    path = run / LAST_CHECKPOINT
+    if not path.is_file():
+        return None
+    callbacks = torch.load(path, map_location="cpu", weights_only=False).get("callbacks", {})
+    scores = [state.get("best_model_score") for state in callbacks.values()
+              if isinstance(state, dict) and state.get("monitor") == "val/vessel_iou"]
+    return next((float(s) for s in scores if s is not None), None)
 
 
 def collect_runs(folders: str | Path | Sequence[str | Path]) -> list[dict]:
@@ -114,7 +133,8 @@ def write_table51(rows: Sequence[dict], out_dir: str | Path) -> list[Path]:
     force bin) and ``table51_classes.md/.csv`` (over all test images: vein IoU, artery IoU, vessel Dice). Markdown
     cells read "mean ± std" over seeds (the mean alone for one seed); the CSVs have ``train_set``, ``n_seeds`` and a
     ``<metric> <pair_set>`` and ``<metric> <pair_set> std`` column per cell. Returns the four paths."""
-    by_force = [("vessel IoU, all", "vessel_iou", "all"), *[(name, "vessel_iou", name) for name in BIN_NAMES]]
+    by_force = [("val vessel IoU (2, 10 N)", "val_vessel_iou", "all"), ("vessel IoU, all", "vessel_iou", "all"),
+                *[(name, "vessel_iou", name) for name in BIN_NAMES]]
     classes = [(SEGMENTATION_COLUMNS[m][0] + ", all", m, "all") for m in ("iou_vein", "iou_artery", "dice")]
     return [*_write_pivot(rows, Path(out_dir), "table51", by_force),
             *_write_pivot(rows, Path(out_dir), "table51_classes", classes)]
