@@ -118,6 +118,8 @@ def test_the_datamodule_refuses_a_missing_synthetic_folder_in_one_line(paired, t
     dm = SegmentationDataModule(str(paired[0]), train_set="d2_d10_kvar", synthetic={"kvar": str(tmp_path / "none")})
     with pytest.raises(FileNotFoundError, match="data.synthetic.kvar=.*no such folder.*generate.py dataset=synthetic_kvar"):
         dm.setup()
+    with pytest.raises(FileNotFoundError, match="data.synthetic.kconst=None: no such folder"):
+        SegmentationDataModule(str(paired[0]), train_set="d2_d10_kconst", synthetic={"kvar": str(paired[1])}).setup()
     with pytest.raises(ValueError, match="train_set: expected one of"):
         SegmentationDataModule(str(paired[0]), train_set="everything")
 

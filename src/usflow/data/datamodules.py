@@ -339,7 +339,7 @@ class SegmentationDataModule(UltrasoundDataModule):
 
     ``train_set`` ``None``: every frame of each split. A :data:`~usflow.data.segmentation_sets.TRAINING_SETS` name
     (thesis Table 5.1, on paired scans): the train split is that set, built from the train split's real images and
-    the synthetic datasets ``synthetic`` (``{"kconst": DIR, "kvar": DIR}``, each written by ``generate.py``
+    the synthetic datasets ``synthetic`` (``{"kconst": DIR, "kvar": DIR, "kvar_flow": DIR}``, each written by ``generate.py``
     from this dataset's train split), with ``elastic`` (``Rand2DElasticd`` kwargs) for the elastic set.
     ``val_forces``: validate on the val frames at these forces only (e.g. the real forces 2 and 10 N, which every
     training set shares); ``None``: every val frame. The test split is always every frame."""
@@ -358,9 +358,10 @@ class SegmentationDataModule(UltrasoundDataModule):
     def prepare_data(self) -> None:
         super().prepare_data()
         needed = TRAINING_SETS[self.train_set].synthetic if self.train_set else None
-        if needed is not None and not Path(self.synthetic.get(needed) or "").is_dir():
+        folder = self.synthetic.get(needed)
+        if needed is not None and (folder is None or not Path(folder).is_dir()):
             raise FileNotFoundError(
-                f"data.synthetic.{needed}={self.synthetic.get(needed)}: no such folder (train_set={self.train_set} "
+                f"data.synthetic.{needed}={folder}: no such folder (train_set={self.train_set} "
                 f"needs it: python generate.py {SYNTHETIC_SETS[needed]} source={self.data_root} out_dir=DIR)")
 
     def build(self, split: str) -> Dataset:
