@@ -65,6 +65,21 @@ def test_training_without_loss_or_optimizer_is_a_clear_error():
         RegistrationTask(GlobalShift(), name="shift", loss=PhotometricL1()).configure_optimizers()
 
 
+@pytest.mark.parametrize("steps", [1, 2, 19, 20, 21, 400])
+def test_one_cycle_schedules_any_run_length(steps, monkeypatch):
+    """A 20-step run with a 5 % warm-up used to divide by zero inside OneCycleLR."""
+    scheduler = functools.partial(torch.optim.lr_scheduler.OneCycleLR, max_lr=1e-3, pct_start=0.05, anneal_strategy="linear")
+    task = RegistrationTask(GlobalShift(), name="shift", loss=PhotometricL1(),
+                            optimizer=functools.partial(torch.optim.AdamW, lr=1e-3), scheduler=scheduler)
+    monkeypatch.setattr(RegistrationTask, "trainer", type("T", (), {"estimated_stepping_batches": steps})(), raising=False)
+    config = task.configure_optimizers()
+    one_cycle = config["lr_scheduler"]["scheduler"]
+    for _ in range(steps):
+        config["optimizer"].step()
+        one_cycle.step()
+    assert one_cycle.total_steps == steps and np.isfinite(one_cycle.get_last_lr()[0])
+
+
 def test_classical_model_is_not_trainable():
     task = RegistrationTask(FarnebackRegistrar(), name="farneback")
     assert not task.net.trainable and task.configure_optimizers() is None

@@ -85,6 +85,7 @@ class RegistrationTask(CollectsTestResults, L.LightningModule):
         given = getattr(self.scheduler_factory, "keywords", {})
         if "total_steps" in inspect.signature(self.scheduler_factory).parameters and given.get("total_steps") is None:
             kwargs["total_steps"] = int(self.trainer.estimated_stepping_batches)  # OneCycleLR: the run's length
+            kwargs.update(_short_run_warm_up(given.get("pct_start"), kwargs["total_steps"]))
         scheduler = self.scheduler_factory(optimizer=optimizer, **kwargs)
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "step"}}
 
@@ -118,3 +119,11 @@ class RegistrationTask(CollectsTestResults, L.LightningModule):
 def _nanmean(v: torch.Tensor) -> torch.Tensor:
     finite = v[~torch.isnan(v)]
     return finite.mean() if finite.numel() else torch.tensor(float("nan"))
+
+
+def _short_run_warm_up(pct_start: float | None, total_steps: int) -> dict:
+    """OneCycleLR's warm-up ends at step ``pct_start · total_steps − 1``; at exactly step 0 (e.g. 5 % of a 20-step
+    run) torch divides by zero. Such a short run warms up over its first two steps instead (at most half of it)."""
+    if pct_start is None or total_steps < 2 or float(pct_start * total_steps) - 1 != 0:
+        return {}
+    return {"pct_start": min(0.5, 2.0 / total_steps)}
