@@ -278,3 +278,15 @@ def test_weights_from_another_phantom_version_are_labelled(tmp_path):
     assert checkpoint_task(str(weights), simulator_version=2).name == "uraft+dis+vr (trained on phantom v1)"
     assert checkpoint_task(str(weights), simulator_version=1).name == "uraft+dis+vr"
     assert checkpoint_task(str(weights)).name == "uraft+dis+vr"  # real data: no version to compare
+
+
+@pytest.mark.parametrize("steps", [0, -2, 1.5])
+def test_a_run_of_no_steps_is_a_one_line_error(steps, tmp_path):
+    from usflow.cli.common import build_trainer
+
+    cfg = _compose("train", ["model=dis", f"trainer.max_steps={steps}"], tmp_path)
+    with pytest.raises(ValueError, match=rf"trainer.max_steps={steps}: expected a number of steps >= 1, or -1"):
+        build_trainer(cfg)
+    for fine in (-1, 1):
+        cfg.trainer.max_steps = fine
+        assert build_trainer(cfg).max_steps == fine

@@ -42,6 +42,11 @@ def instantiate_group(cfg: DictConfig | None) -> list:
 
 
 def build_trainer(cfg: DictConfig) -> L.Trainer:
+    """The Lightning trainer of ``cfg.trainer`` with the configured loggers and callbacks; ``trainer.max_steps``
+    must be -1 (no limit: ``max_epochs`` decides) or at least 1."""
+    steps = cfg.trainer.get("max_steps", -1)
+    if isinstance(steps, bool) or not isinstance(steps, int) or not (steps == -1 or steps >= 1):
+        raise ValueError(f"trainer.max_steps={steps!r}: expected a number of steps >= 1, or -1 for no limit")
     return instantiate(
         cfg.trainer, logger=instantiate_group(cfg.get("logger")) or False, callbacks=instantiate_group(cfg.get("callbacks"))
     )
