@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 from collections import defaultdict
 from pathlib import Path
 
@@ -17,7 +18,15 @@ from usflow.eval.tables import DIFFERENCE_COLUMNS, difference_rows, summarise, w
 from usflow.registration import load_registrar, read_checkpoint
 from usflow.tasks.registration import RegistrationTask
 
-TASKS = ("registration", "registration_unlabeled", "respiratory", "needle", "synthesis", "segmentation")
+# the tasks other than registration → the function that runs each (module, name), imported when it runs
+OTHER_TASKS = {
+    "registration_unlabeled": ("usflow.cli.unlabeled", "evaluate_unlabeled"),
+    "respiratory": ("usflow.cli.applications", "evaluate_respiratory"),
+    "needle": ("usflow.cli.applications", "evaluate_needle"),
+    "synthesis": ("usflow.cli.synthesis", "evaluate_synthesis"),
+    "segmentation": ("usflow.cli.segmentation", "evaluate_segmentation"),
+}
+TASKS = ("registration", *OTHER_TASKS)
 
 
 def evaluate(cfg: DictConfig) -> list[dict]:
@@ -30,22 +39,9 @@ def evaluate(cfg: DictConfig) -> list[dict]:
     if cfg.task not in TASKS:
         raise ValueError(f"task={cfg.task!r}: expected one of {', '.join(TASKS)}")
     L.seed_everything(cfg.seed, workers=True)
-    if cfg.task == "synthesis":
-        from usflow.cli.synthesis import evaluate_synthesis
-
-        return evaluate_synthesis(cfg)
-    if cfg.task == "segmentation":
-        from usflow.cli.segmentation import evaluate_segmentation
-
-        return evaluate_segmentation(cfg)
-    if cfg.task == "registration_unlabeled":
-        from usflow.cli.unlabeled import evaluate_unlabeled
-
-        return evaluate_unlabeled(cfg)
-    if cfg.task != "registration":
-        from usflow.cli.applications import evaluate_needle, evaluate_respiratory
-
-        return (evaluate_respiratory if cfg.task == "respiratory" else evaluate_needle)(cfg)
+    if cfg.task in OTHER_TASKS:
+        module, function = OTHER_TASKS[cfg.task]
+        return getattr(importlib.import_module(module), function)(cfg)
     out_dir = Path(cfg.paths.output_dir)
     datamodule = instantiate(cfg.data)
     tasks = [instantiate(cfg.methods[name]) for name in chosen_rows(cfg)]

@@ -23,6 +23,9 @@ from __future__ import annotations
 import csv
 import json
 import math
+import shutil
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -150,6 +153,32 @@ class UltrasoundDataset:
 
 
 # ----------------------------------------------------------------------------------------- writing
+
+
+def require_new_folder(out_dir: Path) -> None:
+    """A one-line :class:`FileExistsError` when ``out_dir`` exists and is not an empty folder: nothing a user wrote
+    is ever written over."""
+    if out_dir.exists() and (not out_dir.is_dir() or any(out_dir.iterdir())):
+        raise FileExistsError(f"out_dir={out_dir}: exists and is not empty; choose a new folder (nothing was written)")
+
+
+@contextmanager
+def new_dataset_folder(out_dir: str | Path) -> Iterator[Path]:
+    """Write a dataset atomically: the block writes into the yielded ``<out_dir>.partial``, renamed to ``out_dir``
+    when the block completes and removed when it fails or is interrupted, so no half dataset ever looks whole.
+    ``out_dir`` must not exist or be empty (:func:`require_new_folder`)."""
+    out_dir = Path(out_dir)
+    require_new_folder(out_dir)
+    partial = out_dir.with_name(out_dir.name + ".partial")
+    shutil.rmtree(partial, ignore_errors=True)  # left by a process that was killed
+    try:
+        yield partial
+        if out_dir.exists():
+            out_dir.rmdir()  # empty, checked above
+        partial.rename(out_dir)
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
 
 
 def write_dataset_info(root: Path, info: DatasetInfo) -> None:

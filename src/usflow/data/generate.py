@@ -17,13 +17,13 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
-import shutil
 from numbers import Integral
 from pathlib import Path
 
 from tqdm.auto import tqdm
 
-from usflow.data.format import FORCE_FREE_KINDS, FORCE_INDEXED_KINDS, DatasetInfo, read_dataset_info, write_dataset_info, write_sequence
+from usflow.data.format import (DatasetInfo, new_dataset_folder, read_dataset_info, require_new_folder,
+                                write_dataset_info, write_sequence)
 from usflow.sim import (SIMULATOR_VERSION, PhantomConfig, simulate_needle, simulate_palpation, simulate_respiratory,
                         simulate_scanning, simulate_scanning_paired)
 
@@ -186,8 +186,7 @@ def _write_or_reuse(out_dir: Path, plan: _Plan, *, reuse: bool, progress: bool) 
     if reuse and (out_dir / "dataset.json").is_file():
         _check_reusable(out_dir, plan)
         return out_dir
-    if out_dir.exists() and any(out_dir.iterdir()):
-        raise FileExistsError(f"out_dir={out_dir}: exists and is not empty; choose a new folder")
+    require_new_folder(out_dir)  # before the log line below (the write checks again)
     if reuse:
         log.info("no dataset at %s: simulating %d %s locations (first use)", out_dir, len(plan.sequences), plan.kind)
     return _write(out_dir, plan, progress=progress)
@@ -267,18 +266,14 @@ def _check_reusable(root: Path, plan: _Plan) -> None:
 
 
 def _write(out_dir: Path, plan: _Plan, *, progress: bool) -> Path:
-    """Simulate ``plan`` into ``<out_dir>.partial``, renamed to ``out_dir`` when complete (an interrupted
+    """Simulate ``plan`` into ``out_dir`` atomically (:func:`~usflow.data.format.new_dataset_folder`: an interrupted
     run never leaves a half dataset that looks whole)."""
     config = PhantomConfig(image_size=plan.image_size)
-    partial = out_dir.with_name(out_dir.name + ".partial")
-    shutil.rmtree(partial, ignore_errors=True)
     info = DatasetInfo((plan.image_size, plan.image_size), config.pixel_spacing_mm, _generator(plan, config), kind=plan.kind)
-    write_dataset_info(partial, info)
-    bar = tqdm(plan.sequences, desc=f"simulating {out_dir.name}", unit="seq", disable=not progress)
-    for split, name, seed in bar:
-        WRITE[plan.kind](partial / split / name, SIMULATE[plan.kind](seed, config, **plan.sequence_kwargs))
-    if out_dir.exists():
-        out_dir.rmdir()  # empty, checked by the caller
-    partial.rename(out_dir)
+    with new_dataset_folder(out_dir) as partial:
+        write_dataset_info(partial, info)
+        bar = tqdm(plan.sequences, desc=f"simulating {out_dir.name}", unit="seq", disable=not progress)
+        for split, name, seed in bar:
+            WRITE[plan.kind](partial / split / name, SIMULATE[plan.kind](seed, config, **plan.sequence_kwargs))
     log.info("wrote %d %s sequences (%s) to %s", len(plan.sequences), plan.kind, plan.record["splits"], out_dir)
     return out_dir

@@ -41,6 +41,7 @@ __all__ = [
     "masked_ncc",
     "masked_ssim",
     "photometric_gains",
+    "gains_on",
     "mean_motion",
     "extend_chain",
     "chain_drift",
@@ -79,11 +80,16 @@ def photometric_gains(
     ``ncc_gain`` and ``ssim_gain`` ``(B,)``, the similarity of warp(reference, flow) with deformed minus that of
     reference with deformed, both over the pixels of ``region`` ``(B, H, W)`` bool whose source lies in it
     (:func:`source_in_region`)."""
-    keep = region & source_in_region(flow, region)
+    return gains_on(reference, deformed, flow, region & source_in_region(flow, region))
+
+
+def gains_on(reference: torch.Tensor, deformed: torch.Tensor, flow: torch.Tensor, pixels: torch.Tensor) -> dict[str, torch.Tensor]:
+    """:func:`photometric_gains` on given ``pixels`` ``(B, H, W)`` bool (those of the region whose source lies in it,
+    when the caller has them already)."""
     warped = warp(reference, flow)
     return {
-        "ncc_gain": masked_ncc(warped, deformed, keep) - masked_ncc(reference, deformed, keep),
-        "ssim_gain": masked_ssim(warped, deformed, keep) - masked_ssim(reference, deformed, keep),
+        "ncc_gain": masked_ncc(warped, deformed, pixels) - masked_ncc(reference, deformed, pixels),
+        "ssim_gain": masked_ssim(warped, deformed, pixels) - masked_ssim(reference, deformed, pixels),
     }
 
 
@@ -138,11 +144,11 @@ def evaluate_unlabeled_sequence(
         start = time.perf_counter()
         forward = registrar(deformed, reference)
         values["ms_per_pair"].append(1000 * (time.perf_counter() - start))
-        for key, v in photometric_gains(reference, deformed, forward, region).items():
+        compared = region & source_in_region(forward, region)  # the pixels whose source lies in the region
+        for key, v in gains_on(reference, deformed, forward, compared).items():
             values[key].append(float(v))
         backward = registrar(reference, deformed)
-        fb_region = region & source_in_region(forward, region)
-        values["fb_error_px"].append(float(forward_backward_error(forward, backward, fb_region)))
+        values["fb_error_px"].append(float(forward_backward_error(forward, backward, compared)))
         values["folding_pct"].append(float(folding_percent(forward, region)))
         if torch.equal(reference, deformed):
             values["identical_px"].append(float(mean_motion(forward, region)))

@@ -9,7 +9,6 @@ test results per test set are kept in :attr:`RegistrationTask.test_results` for 
 
 from __future__ import annotations
 
-import inspect
 import time
 from typing import Callable
 
@@ -21,6 +20,7 @@ from usflow.baselines.base import Registrar
 from usflow.data.generate import recorded_simulator_version
 from usflow.eval.metrics import registration_metrics
 from usflow.registration import registrar_record
+from usflow.tasks.optimization import run_length_kwargs
 from usflow.tasks.test_results import CollectsTestResults
 
 
@@ -81,12 +81,7 @@ class RegistrationTask(CollectsTestResults, L.LightningModule):
         optimizer = self.optimizer_factory(params=[p for p in self.parameters() if p.requires_grad])
         if self.scheduler_factory is None:
             return optimizer
-        kwargs = {}
-        given = getattr(self.scheduler_factory, "keywords", {})
-        if "total_steps" in inspect.signature(self.scheduler_factory).parameters and given.get("total_steps") is None:
-            kwargs["total_steps"] = int(self.trainer.estimated_stepping_batches)  # OneCycleLR: the run's length
-            kwargs.update(_short_run_warm_up(given.get("pct_start"), kwargs["total_steps"]))
-        scheduler = self.scheduler_factory(optimizer=optimizer, **kwargs)
+        scheduler = self.scheduler_factory(optimizer=optimizer, **run_length_kwargs(self, self.scheduler_factory))
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "step"}}
 
     # -------------------------------------------------------------------------------- evaluation
@@ -120,10 +115,3 @@ def _nanmean(v: torch.Tensor) -> torch.Tensor:
     finite = v[~torch.isnan(v)]
     return finite.mean() if finite.numel() else torch.tensor(float("nan"))
 
-
-def _short_run_warm_up(pct_start: float | None, total_steps: int) -> dict:
-    """OneCycleLR's warm-up ends at step ``pct_start · total_steps − 1``; at exactly step 0 (e.g. 5 % of a 20-step
-    run) torch divides by zero. Such a short run warms up over its first two steps instead (at most half of it)."""
-    if pct_start is None or total_steps < 2 or float(pct_start * total_steps) - 1 != 0:
-        return {}
-    return {"pct_start": min(0.5, 2.0 / total_steps)}

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Iterator
+from itertools import islice
 from pathlib import Path
 
 import cv2
@@ -49,18 +50,15 @@ def read_dicom(path: str | Path, *, progress: bool = True) -> Clip:
                          f"expected one of {', '.join(PHOTOMETRIC)}")
     rows, columns = int(ds.Rows), int(ds.Columns)
     n = _number_of_frames(ds)
-    to_gray = _converter(path, ds, photometric)
-    frames = np.empty((n, rows, columns), np.uint8)
+    to_gray = _converter(path, ds, photometric)  # None: deep monochrome, scaled over the clip once decoded
     tracker = None if photometric.startswith("MONOCHROME") else SaturationTracker()
-    count = 0
-    for arr in tqdm(_decoded(path, ds), total=n, desc=f"decoding {path.name}", unit="frame", disable=not progress):
-        if count == n:
-            break
-        frames[count] = to_gray(arr, tracker)
-        count += 1
-    if count == 0:
+    decoded = tqdm(islice(_decoded(path, ds), n), total=n, desc=f"decoding {path.name}", unit="frame",
+                   disable=not progress)
+    frames = [arr if to_gray is None else to_gray(arr, tracker) for arr in decoded]
+    if not frames:
         raise ValueError(f"{path}: no frame could be decoded")
-    frames = frames[:count]
+    frames = _scaled_monochrome(path, ds, photometric, frames) if to_gray is None else np.stack(frames)
+    count = len(frames)
     regions = list(ds.get("SequenceOfUltrasoundRegions", []))
     bmode = _bmode_region(regions)
     spacing, spacing_source = _pixel_spacing(ds, bmode)
@@ -142,15 +140,10 @@ def _decoded(path: Path, ds) -> Iterator[np.ndarray]:
     """pydicom's frames one at a time (YBR converted to RGB), with any decoding error as one line naming the file."""
     from pydicom.pixels import iter_pixels
 
-    frames = iter_pixels(ds)
-    while True:
-        try:
-            arr = next(frames)
-        except StopIteration:
-            return
-        except Exception as err:  # corrupt or truncated pixel data: one line, not pydicom's traceback
-            raise ValueError(f"{path}: its pixel data could not be decoded ({_first_line(err)})") from None
-        yield arr
+    try:
+        yield from iter_pixels(ds)
+    except Exception as err:  # corrupt or truncated pixel data: one line, not pydicom's traceback
+        raise ValueError(f"{path}: its pixel data could not be decoded ({_first_line(err)})") from None
 
 
 def _first_line(err: Exception) -> str:
@@ -162,7 +155,8 @@ def _first_line(err: Exception) -> str:
 
 
 def _converter(path: Path, ds, photometric: str):
-    """A function ``(decoded frame, saturation tracker) -> uint8 (H, W)`` for this file's pixel format."""
+    """A function ``(decoded frame, saturation tracker) -> uint8 (H, W)`` for this file's pixel format; ``None`` for
+    monochrome data of more than 8 bits or signed, which :func:`_scaled_monochrome` scales over the whole clip."""
     from pydicom.pixels import apply_color_lut
 
     bits = int(ds.get("BitsStored", 8))
@@ -185,16 +179,7 @@ def _converter(path: Path, ds, photometric: str):
         signed = int(ds.get("PixelRepresentation", 0)) == 1
         if bits <= 8 and not signed:
             return lambda arr, tracker: 255 - arr.astype(np.uint8) if invert else arr.astype(np.uint8)
-        low, high = _range(path, ds)
-        log.info("%s: %d-bit %s data scaled linearly from its range [%g, %g] to 0..255", path.name, bits,
-                 "signed" if signed else "unsigned", low, high)
-        scale = 255.0 / max(high - low, 1)
-
-        def monochrome(arr, tracker):
-            gray = np.clip(np.rint((arr.astype(np.float64) - low) * scale), 0, 255).astype(np.uint8)
-            return 255 - gray if invert else gray
-
-        return monochrome
+        return None  # _scaled_monochrome, once every frame is decoded
     shift = max(bits - 8, 0)
     if shift:
         log.info("%s: %d-bit colour data: its top 8 bits kept", path.name, bits)
@@ -209,12 +194,16 @@ def _rgb(rgb: np.ndarray, tracker: SaturationTracker | None) -> np.ndarray:
     return cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
 
 
-def _range(path: Path, ds) -> tuple[float, float]:
-    """The smallest and largest stored value over every frame (a first decoding pass)."""
-    low, high = np.inf, -np.inf
-    for arr in _decoded(path, ds):
-        low, high = min(low, float(arr.min())), max(high, float(arr.max()))
-    return low, high
+def _scaled_monochrome(path: Path, ds, photometric: str, raw: list[np.ndarray]) -> np.ndarray:
+    """Monochrome frames of more than 8 bits (or signed) ``(H, W)`` each → uint8 ``(N, H, W)``, scaled linearly from
+    the clip's own range to 0..255 (MONOCHROME1 inverted)."""
+    low, high = min(float(f.min()) for f in raw), max(float(f.max()) for f in raw)
+    signed = int(ds.get("PixelRepresentation", 0)) == 1
+    log.info("%s: %d-bit %s data scaled linearly from its range [%g, %g] to 0..255", path.name,
+             int(ds.get("BitsStored", 8)), "signed" if signed else "unsigned", low, high)
+    scale = 255.0 / max(high - low, 1)
+    frames = np.stack([np.clip(np.rint((f.astype(np.float64) - low) * scale), 0, 255).astype(np.uint8) for f in raw])
+    return 255 - frames if photometric == "MONOCHROME1" else frames
 
 
 # ------------------------------------------------------------------------------------------- geometry and time
@@ -222,10 +211,13 @@ def _range(path: Path, ds) -> tuple[float, float]:
 
 def _bmode_region(regions: list):
     """The B-mode region: RegionDataType 1 (tissue), the largest by area (the first of equal ones); ``None`` if none."""
-    tissue = [r for r in regions if int(r.get("RegionDataType", 0)) == TISSUE and _box(r) is not None]
-    if not tissue:
-        return None
-    return max(tissue, key=lambda r: (lambda b: (b[2] - b[0] + 1) * (b[3] - b[1] + 1))(_box(r)))
+    tissue = [(r, box) for r in regions if int(r.get("RegionDataType", 0)) == TISSUE and (box := _box(r)) is not None]
+    return max(tissue, key=lambda region_box: _area(region_box[1]))[0] if tissue else None
+
+
+def _area(box: Box) -> int:
+    x0, y0, x1, y1 = box
+    return (x1 - x0 + 1) * (y1 - y0 + 1)
 
 
 def _box(region) -> Box | None:

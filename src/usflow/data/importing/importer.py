@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from usflow.data.format import require_new_folder
+
 from .clip import Clip
 from .dicom import read_dicom
 from .force_log import align_forces, read_force_log
@@ -46,8 +48,7 @@ def import_scan(src: str | Path, out_dir: str | Path, *, split: str = "test", na
     Every user mistake is one line naming the file or argument: :class:`ValueError` or :class:`FileExistsError`.
     """
     src, out_dir = Path(src), Path(out_dir)
-    if out_dir.exists() and (not out_dir.is_dir() or any(out_dir.iterdir())):
-        raise FileExistsError(f"out_dir={out_dir}: exists and is not empty; choose a new folder (nothing was written)")
+    require_new_folder(out_dir)  # before anything is decoded (the writer checks again)
     for label, value in (("pixel_spacing_mm", pixel_spacing_mm), ("frame_rate_hz", frame_rate_hz)):
         if value is not None and not (np.isfinite(float(value)) and float(value) > 0):
             raise ValueError(f"{label}={value!r}: expected a positive number (or null: from the file)")
@@ -87,8 +88,6 @@ def read_clip(src: str | Path, *, format: str = "auto", progress: bool = True) -
     src = Path(src)
     if format not in FORMATS:
         raise ValueError(f"format={format!r}: expected one of {', '.join(FORMATS)}")
-    if not src.is_file():
-        raise ValueError(f"src={src}: no such file (expected a DICOM file or a video)")
     video = format == "video" or (format == "auto" and src.suffix.lower() in VIDEO_SUFFIXES)
     return read_video(src, progress=progress) if video else read_dicom(src, progress=progress)
 

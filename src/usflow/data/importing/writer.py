@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import logging
-import shutil
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
-from usflow.data.format import SPLITS, DatasetInfo, write_dataset_info, write_sequence
+from usflow.data.format import SPLITS, DatasetInfo, new_dataset_folder, write_dataset_info, write_sequence
 
 log = logging.getLogger(__name__)
 
@@ -18,7 +17,7 @@ def write_clip(out_dir: str | Path, frames: np.ndarray, *, name: str, time_s: np
                generator: dict, attributes: dict, split: str = "test", force_n: np.ndarray | None = None,
                region: np.ndarray | None = None, progress: bool = True) -> Path:
     """Write ``<out_dir>/dataset.json`` and ``<out_dir>/<split>/<name>/`` (frames, meta.csv, region.png,
-    sequence.json) into ``<out_dir>.partial``, renamed to ``out_dir`` when complete; return ``out_dir``.
+    sequence.json) atomically (:func:`~usflow.data.format.new_dataset_folder`); return ``out_dir``.
 
     Args:
         frames: uint8 ``(N, H, W)``.
@@ -41,22 +40,12 @@ def write_clip(out_dir: str | Path, frames: np.ndarray, *, name: str, time_s: np
             raise ValueError(f"{label}: expected ({len(frames)},), one per frame, got shape {np.shape(values)}")
     if region is not None and np.shape(region) != frames.shape[1:]:
         raise ValueError(f"region: expected the frames' size {frames.shape[1:]}, got {np.shape(region)}")
-    if out_dir.exists() and (not out_dir.is_dir() or any(out_dir.iterdir())):
-        raise FileExistsError(f"out_dir={out_dir}: exists and is not empty; choose a new folder (nothing was written)")
-    partial = out_dir.with_name(out_dir.name + ".partial")
-    shutil.rmtree(partial, ignore_errors=True)
     kind = "clip" if force_n is None else "palpation"
-    try:
+    with new_dataset_folder(out_dir) as partial:
         write_dataset_info(partial, DatasetInfo(tuple(int(s) for s in frames.shape[1:]), float(pixel_spacing_mm),
                                                 generator, kind=kind))
         images = tqdm(list(frames), desc=f"writing {name}", unit="frame", disable=not progress)
         write_sequence(partial / split / name, images, None if force_n is None else [float(f) for f in force_n],
                        time_s=[float(t) for t in time_s], region=region, attributes=attributes)
-        if out_dir.exists():
-            out_dir.rmdir()  # empty, checked above
-        partial.rename(out_dir)
-    except BaseException:
-        shutil.rmtree(partial, ignore_errors=True)
-        raise
     log.info("wrote %d frames (%s) of %s to %s", len(frames), kind, name, out_dir)
     return out_dir
