@@ -5,10 +5,13 @@ import os
 import hydra
 from omegaconf import DictConfig
 
+from usflow.cli.errors import report_user_errors
+
 os.environ.setdefault("USFLOW_ROOT", os.path.dirname(os.path.abspath(__file__)))
 
 
 @hydra.main(version_base="1.3", config_path="configs", config_name="generate")
+@report_user_errors
 def main(cfg: DictConfig):
     from usflow.cli.generate import generate
 

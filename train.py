@@ -6,10 +6,14 @@ import os
 import hydra
 from omegaconf import DictConfig
 
+from usflow.cli import run_folders  # noqa: F401  (registers the run-folder resolvers of configs/hydra/train.yaml)
+from usflow.cli.errors import report_user_errors
+
 os.environ.setdefault("USFLOW_ROOT", os.path.dirname(os.path.abspath(__file__)))
 
 
 @hydra.main(version_base="1.3", config_path="configs", config_name="train")
+@report_user_errors
 def main(cfg: DictConfig):
     from hydra.core.hydra_config import HydraConfig
 
@@ -19,6 +23,9 @@ def main(cfg: DictConfig):
     runtime = HydraConfig.get()
     recipe = recipe_name(cfg, runtime.runtime.choices)
     if recipe:
+        if cfg.get("ckpt_path") not in (None, "last"):
+            raise ValueError(f"ckpt_path={cfg.ckpt_path}: a recipe resumes by its run folder: ckpt_path=last, "
+                             "or its paths.output_dir=<run folder>")
         configs = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
         stages = load_recipe(recipe_file(recipe, configs))
         metrics = run_recipe(recipe, stages, configs, list(runtime.overrides.task), cfg.paths.output_dir, train)

@@ -1,5 +1,5 @@
 # checkpoints/best.ckpt: the best validation ${optimized_metric} so far (val/ssim: no ground truth needed);
-# checkpoints/last.ckpt: the latest validation, whatever its score (Lightning's save_last only follows best saves).
+# checkpoints/last.ckpt: the run's latest consistent state (resume: python train.py ... ckpt_path=last).
 model_checkpoint:
   _target_: lightning.pytorch.callbacks.ModelCheckpoint
   dirpath: ${paths.output_dir}/checkpoints
@@ -8,13 +8,13 @@ model_checkpoint:
   mode: max
   save_last: false
   enable_version_counter: false
-latest_checkpoint:
-  _target_: lightning.pytorch.callbacks.ModelCheckpoint
+latest_checkpoint:   # checkpoints/last.ckpt: after every validation, every few minutes, at the end, on Ctrl-C / SIGTERM
+  _target_: usflow.tasks.checkpointing.LatestCheckpoint
   dirpath: ${paths.output_dir}/checkpoints
-  filename: last
-  monitor: null
-  save_top_k: 1
-  enable_version_counter: false
+  every_minutes: 5
+  every_n_steps: null
+resume_state:        # the random generators and the data's place, saved with every checkpoint: a resumed run is exact
+  _target_: usflow.tasks.checkpointing.ResumeState
 lr_monitor:
   _target_: lightning.pytorch.callbacks.LearningRateMonitor
   logging_interval: step

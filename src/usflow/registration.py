@@ -19,11 +19,12 @@ from usflow.baselines.demons import DemonsRegistrar
 from usflow.flow import flow_to_numpy, flow_to_torch
 from usflow.models.flownet import FlowNetRegistrar
 from usflow.models.raft import RAFTRegistrar
-from usflow.torch_files import load_torch_file
+from usflow.torch_files import describe_torch_file, load_state_dict_exactly, load_torch_file
 
 CLASSICAL = {"farneback": FarnebackRegistrar, "dis": DISRegistrar, "demons": DemonsRegistrar, "identity": IdentityRegistrar}
 NETWORKS = {"uraft": RAFTRegistrar, "flownet": FlowNetRegistrar}  # a method name → the one network it runs
 METHODS = (*NETWORKS, "pipeline", *CLASSICAL)
+MIN_SIDE = 16  # px; smaller images are refused (the networks pad any size from here up to what they need)
 
 
 def register(
@@ -36,7 +37,9 @@ def register(
 ) -> np.ndarray:
     """Flow ``(H, W, 2)`` float32 with ``deformed(x) ≈ reference(x + flow(x))``.
 
-    ``reference``, ``deformed``: 2-D grayscale arrays of one shape, uint8 (0–255) or float in [0, 1].
+    ``reference``, ``deformed``: 2-D grayscale arrays of one shape, uint8 (0–255) or float in [0, 1], at least
+    16 px per side; any size (the networks pad to what they need, e.g. RAFT to multiples of 8 and 128 px, and crop
+    the flow back). Anything else (NaN, an empty or 3-D array, two shapes) is a one-line ValueError naming it.
     ``method``: "uraft" — the network alone, one RAFT pass (needs ``checkpoint``, a training checkpoint or
     weights file of a network, e.g. ``weights/uraft.pt``); "pipeline" — any trained or classical pipeline
     from its ``checkpoint`` (e.g. a network followed by classical steps), reported under its own name;
@@ -45,9 +48,10 @@ def register(
     (``None``: as trained); ``flow_init`` (a warm start, ``(H, W, 2)``, e.g. the previous frame's flow)
     applies to every method but "identity".
     """
-    return register_batch(
-        reference[None] if isinstance(reference, np.ndarray) else reference,
-        deformed[None] if isinstance(deformed, np.ndarray) else deformed,
+    return _register(
+        as_unit_float(reference, "reference", batch=False)[None],
+        as_unit_float(deformed, "deformed", batch=False)[None],
+        batch=False,
         method=method,
         checkpoint=checkpoint,
         num_iters=num_iters,
@@ -65,17 +69,41 @@ def register_batch(
     batch_size: int = 8,
 ) -> np.ndarray:
     """Many pairs at once: ``(N, H, W)`` arrays → ``(N, H, W, 2)`` flows (``flow_init`` ``(N, H, W, 2)``)."""
-    ref = as_unit_float(references, "references")
-    dfm = as_unit_float(deformeds, "deformeds")
+    return _register(as_unit_float(references, "references"), as_unit_float(deformeds, "deformeds"),
+                     batch=True, method=method, checkpoint=checkpoint, num_iters=num_iters,
+                     flow_init=flow_init, batch_size=batch_size)
+
+
+def _register(
+    ref: np.ndarray,
+    dfm: np.ndarray,
+    *,
+    batch: bool,
+    method: str,
+    checkpoint: str | None,
+    num_iters: int | None,
+    flow_init: np.ndarray | None,
+    batch_size: int = 8,
+) -> np.ndarray:
+    """:func:`register_batch` of images already through :func:`as_unit_float` (float32 ``(N, H, W)``); ``batch``:
+    whether they came from :func:`register_batch` (errors name its arguments) or are one pair of :func:`register`."""
+    names = ("references", "deformeds") if batch else ("reference", "deformed")
+
+    def shown(images: np.ndarray) -> tuple[int, ...]:
+        return images.shape if batch else images.shape[1:]
+
     if ref.shape != dfm.shape:
-        raise ValueError(f"register: reference and deformed shapes differ: {ref.shape[1:]} vs {dfm.shape[1:]}")
-    if min(ref.shape[1:]) < 16:
-        raise ValueError(f"register: images must be at least 16 px per side, got {ref.shape[1:]}")
+        raise ValueError(f"{names[1]}: expected the shape of {names[0]} {shown(ref)}, got {shown(dfm)} (shapes differ)")
+    if min(ref.shape[1:]) < MIN_SIDE:
+        raise ValueError(f"{names[0]}: expected images of at least {MIN_SIDE} px per side, got {shown(ref)}")
     init = None
     if flow_init is not None:
         init = np.asarray(flow_init, np.float32)
         if init.shape != (*ref.shape, 2):
             raise ValueError(f"flow_init: expected shape {(*ref.shape, 2)}, got {init.shape}")
+        if not np.isfinite(init).all():
+            raise ValueError(f"flow_init: expected finite flows in px, got {np.count_nonzero(~np.isfinite(init))} NaN "
+                             "or infinite value(s)")
         if method == "identity":
             raise ValueError("flow_init: method='identity' takes no warm start")
     net = registrar_for(method, checkpoint, num_iters)
@@ -120,9 +148,11 @@ def read_checkpoint(checkpoint: str | Path) -> dict:
 
 @lru_cache(maxsize=4)
 def _read_checkpoint(path: Path, mtime_ns: int | None) -> dict:
-    ckpt = load_torch_file(path, argument="checkpoint", expected="a usflow training checkpoint")
+    expected = "a usflow registration checkpoint or weights file"
+    ckpt = load_torch_file(path, argument="checkpoint", expected=expected)
     if not isinstance(ckpt, dict) or "registrar" not in ckpt or "state_dict" not in ckpt:
-        raise ValueError(f"checkpoint={path}: not a usflow registration checkpoint (no 'registrar' entry)")
+        raise ValueError(f"checkpoint={path}: expected {expected} ('registrar' and 'state_dict' entries, e.g. "
+                         f"weights/uraft.pt), got {describe_torch_file(ckpt)}")
     return ckpt
 
 
@@ -194,19 +224,31 @@ def load_registrar(checkpoint: str | Path, *, num_iters: int | None = None) -> R
         record = {**record, "kwargs": {**record["kwargs"], "num_iters": num_iters}}
     net = build_registrar(record)
     state = {k.removeprefix("net."): v for k, v in ckpt["state_dict"].items() if k.startswith("net.")}
-    net.load_state_dict(state)
+    load_state_dict_exactly(net, state, argument="checkpoint", path=checkpoint,
+                            expected=f"the {str(record['target']).rpartition('.')[2]} it records")
     return net.eval()
 
 
-def as_unit_float(images, name: str) -> np.ndarray:
-    """``(N, H, W)`` uint8 or float [0, 1] → float32 [0, 1]; clear errors for anything else."""
+def as_unit_float(images, name: str, *, batch: bool = True) -> np.ndarray:
+    """Images ``(N, H, W)`` (``batch``) or one image ``(H, W)``, uint8 (0–255) or float in [0, 1] → float32 in
+    [0, 1] of the same shape; anything else (another number of axes, an empty array, another dtype, NaN or values
+    outside [0, 1]) is a one-line ValueError naming ``name``."""
     arr = np.asarray(images)
-    if arr.ndim != 3:
-        raise ValueError(f"{name}: expected 2-D grayscale image(s) (H, W) or (N, H, W), got shape {arr.shape}")
+    layout = "images (N, H, W)" if batch else "image (H, W)"
+    if arr.ndim != (3 if batch else 2):
+        raise ValueError(f"{name}: expected 2-D grayscale {layout}, got shape {arr.shape}")
+    if arr.size == 0:
+        raise ValueError(f"{name}: expected a non-empty grayscale {layout}, got shape {arr.shape}")
     if arr.dtype == np.uint8:
         return arr.astype(np.float32) / 255.0
     if not np.issubdtype(arr.dtype, np.floating):
         raise ValueError(f"{name}: expected uint8 or float images, got dtype {arr.dtype}")
-    if arr.size and (np.nanmin(arr) < 0 or np.nanmax(arr) > 1 or not np.isfinite(arr).all()):
-        raise ValueError(f"{name}: float images must be finite and within [0, 1] (uint8 for 0–255)")
+    bad = int(np.count_nonzero(~np.isfinite(arr)))
+    if bad:
+        raise ValueError(f"{name}: float images must be finite and within [0, 1] (uint8 for 0–255), got {bad} NaN or "
+                         f"infinite value(s)")
+    low, high = float(arr.min()), float(arr.max())
+    if low < 0 or high > 1:
+        raise ValueError(f"{name}: float images must be finite and within [0, 1] (uint8 for 0–255), got values in "
+                         f"[{low:g}, {high:g}]")
     return arr.astype(np.float32)

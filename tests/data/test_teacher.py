@@ -36,13 +36,13 @@ class _ImageAsFlow(Registrar):
 def test_labels_are_the_teachers_flows_of_whole_pairs_cropped_with_the_item(tiny_dataset):
     dm = RegistrationDataModule(str(tiny_dataset), batch_size=2, train_crop=40, teacher=_ImageAsFlow())
     dm.setup()
-    item = dm.train_dataloader().dataset[0]
+    item = dm.split_dataset("train")[0]
     assert item["teacher_flow"].shape == (2, 40, 40) and item["teacher_valid"].dtype == torch.bool
     torch.testing.assert_close(item["teacher_flow"][0], 3.0 * item["deformed"][0])  # the same window as the images
     assert "teacher_flow" not in next(iter(dm.val_dataloader()))
     plain = RegistrationDataModule(str(tiny_dataset), batch_size=2, train_crop=40)
     plain.setup()
-    assert "teacher_flow" not in plain.train_dataloader().dataset[0]
+    assert "teacher_flow" not in plain.split_dataset("train")[0]
 
 
 def test_a_classical_teacher_labels_a_shifted_pair():
@@ -71,14 +71,14 @@ def test_swapped_pairs_exchange_both_images_and_the_teachers_two_directions(tiny
 
     dm = RegistrationDataModule(str(tiny_dataset), batch_size=2, teacher=_ImageAsFlow(), train_swap=1.0)
     dm.setup()
-    item, original = dm.train_dataloader().dataset[0], dm.train_dataloader().dataset.dataset[0]
+    item, original = dm.split_dataset("train")[0], dm.split_dataset("train").dataset[0]
     assert torch.equal(item["reference"], original["deformed"]) and torch.equal(item["deformed"], original["reference"])
     assert torch.equal(item["mask_reference"], original["mask_deformed"]) and item["force_reference"] == original["force_deformed"]
     torch.testing.assert_close(item["teacher_flow"], 3.0 * torch.cat([item["deformed"]] * 2))  # the swapped pair's flow
     assert torch.equal(item["teacher_valid"], original["teacher_valid_swapped"])
     assert "flow" not in item and "flow" in original  # the ground truth belongs to one direction
     torch.manual_seed(0)
-    half = RandomPairSwap(dm.train_dataloader().dataset.dataset, 0.5)
+    half = RandomPairSwap(dm.split_dataset("train").dataset, 0.5)
     swapped = [torch.equal(half[0]["reference"], original["deformed"]) for _ in range(40)]
     assert 5 < sum(swapped) < 35
     with pytest.raises(ValueError, match="train_swap"):

@@ -66,7 +66,7 @@ def test_fine_tuning_can_rehearse_texture_pairs_in_place_of_crop_pairs(tiny_data
 
     dm = RegistrationDataModule(str(tiny_dataset), train_crop=32, known_motion={}, known_motion_images="textures")
     dm.setup()
-    data = dm.train_dataloader().dataset
+    data = dm.split_dataset("train")
     torch.manual_seed(0)
     item = data[0]
     assert set(KEYS) <= set(item) and item["known_reference"].shape == item["reference"].shape

@@ -93,7 +93,7 @@ def recipe_name(cfg: DictConfig, choices: dict) -> str | None:
 def stage_configs(config_dir: str | Path, stages: list[Stage], user_overrides: list[str], output_dir: str | Path) -> list[DictConfig]:
     """Each stage's composed config, writing to ``<output_dir>/<stage name>`` and starting from the previous
     stage's checkpoint."""
-    own = [o for o in user_overrides if not o.startswith(RECIPE_CHOICES) and not o.startswith("paths.output_dir=")]
+    own = [o for o in user_overrides if not o.startswith((*RECIPE_CHOICES, "paths.output_dir=", "ckpt_path="))]
     configs, previous = [], None
     for i, stage in enumerate(stages):
         passed = own if i == len(stages) - 1 else [o for o in own if o.startswith(PASSED_TO_EVERY_STAGE)]

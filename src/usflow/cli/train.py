@@ -9,23 +9,34 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from usflow.cli.common import build_trainer, log
+from usflow.cli.run_folders import require_unused, resume_checkpoint
 from usflow.eval.tables import REGISTRATION_COLUMNS, summarise, write_tables
+from usflow.tasks.checkpointing import check_training_checkpoint
 
 
 def train(cfg: DictConfig) -> dict[str, float]:
-    """Run the job ``cfg`` describes; return the logged metrics (validation and test) as floats."""
+    """Run the job ``cfg`` describes; return the logged metrics (validation and test) as floats.
+
+    ``cfg.ckpt_path`` (``last`` or a ``.ckpt``) resumes a run: in its own folder, it continues exactly where the
+    checkpoint left it (:mod:`usflow.tasks.checkpointing`)."""
     L.seed_everything(cfg.seed, workers=True)
     out_dir = Path(cfg.paths.output_dir)
+    checkpoint = resume_checkpoint(cfg.get("ckpt_path"), out_dir)
+    require_unused(out_dir, checkpoint)
     datamodule = instantiate(cfg.data)
     task = instantiate(cfg.model)
+    if checkpoint is not None:
+        check_training_checkpoint(checkpoint, task, argument="ckpt_path")
     trainer = build_trainer(cfg)
     out_dir.mkdir(parents=True, exist_ok=True)
-    OmegaConf.save(cfg, out_dir / "config.yaml", resolve=True)
+    _save_config(cfg, out_dir / "config.yaml")
+    steps = f"{trainer.max_steps} steps" if trainer.max_steps > 0 else f"{trainer.max_epochs} epochs"
+    print(f"{task.name}: {steps}{f', resumed from {checkpoint}' if checkpoint else ''}; outputs in {out_dir}")
 
     trained = False
     if cfg.get("train"):
         if any(p.requires_grad for p in task.parameters()):
-            trainer.fit(task, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"))
+            trainer.fit(task, datamodule=datamodule, ckpt_path=checkpoint)
             trained = True
         else:
             log.info("model %r has no trainable parameters: skipping fit, validating only", task.name)
@@ -42,3 +53,25 @@ def train(cfg: DictConfig) -> dict[str, float]:
         print(md.read_text())
     print(f"outputs written to: {out_dir}")
     return metrics
+
+
+def _save_config(cfg: DictConfig, path: Path) -> None:
+    """The job's resolved config; a resumed run keeps the one it started with and logs what differs."""
+    resolved = OmegaConf.to_container(cfg, resolve=True)
+    if not path.is_file():
+        OmegaConf.save(resolved, path)
+        return
+    now, first = _flat(resolved), _flat(OmegaConf.to_container(OmegaConf.load(path)))
+    changed = sorted(k for k in now.keys() | first.keys() if now.get(k) != first.get(k) and k != "ckpt_path")
+    if changed:
+        log.warning("resumed with settings other than the run's %s: %s", path.name, ", ".join(changed[:8]))
+
+
+def _flat(tree, prefix: str = "") -> dict:
+    """A nested config as ``{"a.b.c": value}``."""
+    if not isinstance(tree, dict) or not tree:
+        return {prefix: tree}
+    flat = {}
+    for key, sub in tree.items():
+        flat.update(_flat(sub, f"{prefix}.{key}" if prefix else str(key)))
+    return flat

@@ -24,6 +24,7 @@ from usflow.data.generate import (
     recorded_simulator_version,
 )
 from usflow.data.known_motion import KnownMotion, KnownMotionDataset
+from usflow.data.sampling import ResumableDataLoader
 from usflow.data.segmentation_sets import SYNTHETIC_SETS, TRAINING_SETS, training_set
 from usflow.data.synthesis import RegisteredWindows, SynthesisLocations
 from usflow.data.synthetic import SyntheticWarpDataset, WarpDistribution
@@ -147,7 +148,8 @@ class UltrasoundDataModule(L.LightningDataModule, ABC):
         """The dataset of one split, from :meth:`split_sequences` (already read and validated)."""
 
     def _loader(self, dataset: Dataset, shuffle: bool) -> DataLoader:
-        return DataLoader(
+        """Batches in an order and with item randomness fixed by the training seed, resumable mid-epoch."""
+        return ResumableDataLoader(
             dataset,
             batch_size=self.batch_size,
             shuffle=shuffle,
@@ -327,10 +329,10 @@ class SynthesisDataModule(UltrasoundDataModule):
         return SynthesisLocations(sequences, self.registrar, image_size=self.image_size, **self.pair)
 
     def val_dataloader(self) -> DataLoader:
-        return DataLoader(self.split_dataset("val"), batch_size=None, shuffle=False)
+        return ResumableDataLoader(self.split_dataset("val"), batch_size=None)
 
     def test_dataloader(self) -> DataLoader:
-        return DataLoader(self.split_dataset("test"), batch_size=None, shuffle=False)
+        return ResumableDataLoader(self.split_dataset("test"), batch_size=None)
 
 
 class SegmentationDataModule(UltrasoundDataModule):

@@ -86,6 +86,12 @@ def ground_truth_between(sequence: SequenceInfo, r: int, d: int) -> np.ndarray:
     return flow_d if not flow_r.any() else relative_flow(flow_r, flow_d)
 
 
+def require_sequences(sequences: Sequence[SequenceInfo]) -> None:
+    """A dataset needs at least one sequence: a one-line error for none (e.g. an empty split)."""
+    if len(sequences) == 0:
+        raise ValueError("sequences: expected at least one sequence, got none (an empty split?)")
+
+
 def check_crop_size(crop_size: int, image_shape: tuple[int, int]) -> None:
     """A square training crop must fit the ``(H, W)`` images."""
     h, w = image_shape
@@ -121,6 +127,7 @@ class ForcePairDataset(Dataset):
         crop_size: int | None = None,
         extras: Sequence[dict[str, torch.Tensor]] | None = None,
     ):
+        require_sequences(sequences)
         self.sequences = sequences
         self.spec = spec
         self.feature_radius = feature_radius
@@ -238,6 +245,7 @@ class ForceSequenceDataset(Dataset):
             raise ValueError(f"length: a window needs at least 2 frames, got {length}")
         if stride < 1:
             raise ValueError(f"stride: expected >= 1, got {stride}")
+        require_sequences(sequences)
         self.sequences = sequences
         self.length = length
         self.windows: list[tuple[int, np.ndarray]] = []
@@ -282,6 +290,7 @@ class SegmentationDataset(Dataset):
 
     def __init__(self, sequences: list[SequenceInfo], *, image_size: int | None = None,
                  forces: Sequence[float] | None = None, tolerance_n: float = 1.0):
+        require_sequences(sequences)
         missing = [seq.path for seq in sequences if not seq.has_masks]
         if missing:
             raise ValueError(f"{missing[0]}: segmentation needs masks/ in every sequence")

@@ -4,7 +4,8 @@ Layout (documented for users in ``data/README.md``)::
 
     <root>/dataset.json                      image size, pixel spacing, sequence kind, generator and seed
     <root>/<split>/<sequence>/meta.csv       frame,force_n[,time_s,probe_x_mm] (force-free kinds: frame,time_s)
-    <root>/<split>/<sequence>/frames/000000.png   8-bit grayscale B-mode
+    <root>/<split>/<sequence>/frames/000000.png   8-bit grayscale B-mode (RGB(A) and 16-bit grayscale are read too:
+                                                  converted to grayscale in [0, 1], logged once per sequence)
     <root>/<split>/<sequence>/masks/000000.png    optional, 0 background / 1 vein / 2 artery
     <root>/<split>/<sequence>/flow/000000.npy     optional, float32 (H, W, 2), frame 0 → this frame
     <root>/<split>/<sequence>/needle.csv          optional, frame,tip_x,tip_y
@@ -15,22 +16,26 @@ Layout (documented for users in ``data/README.md``)::
                                                   pixels, 0 = background, burned-in annotations, colour bars)
 
 Reading validates everything up front; any problem raises :class:`DatasetFormatError` with one line
-naming the file and what was expected.
+naming the file and what was expected (PNGs are checked without decoding their pixels). Loading a frame, mask or
+flow checks that file again: a file truncated or rewritten since, or a mask holding labels other than
+:data:`MASK_LABELS`, is the same kind of one-line error, never a decoder's message without a file name.
 """
 
 from __future__ import annotations
 
 import csv
 import json
+import logging
 import math
 import shutil
+from collections import Counter
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from PIL import Image
+from PIL import Image, UnidentifiedImageError
 
 FORMAT_VERSION = 1
 REQUIRED_COLUMNS = ("frame", "force_n")
@@ -41,6 +46,13 @@ FORCE_INDEXED_KINDS = ("palpation", "scanning", "scanning_paired")
 FORCE_FREE_KINDS = ("respiratory", "needle", "clip")  # clip: an imported scan without a force log
 SPLITS = ("train", "val", "test")
 MASK_LABELS = {0: "background", 1: "vein", 2: "artery"}
+# PNG modes a frame may have (Pillow's names) → how it is described; every other image is mode "L" (8-bit grayscale).
+# Colour frames are read as their BT.601 luma, 16-bit ones scaled from 0..65535 (SequenceInfo.load_image).
+FRAME_MODES = {"L": "8-bit grayscale", "RGB": "RGB colour", "RGBA": "RGBA colour", "I;16": "16-bit grayscale",
+               "I;16B": "16-bit grayscale", "I": "16-bit grayscale"}
+GRAYSCALE = {"L": "8-bit grayscale"}  # masks and region.png
+
+log = logging.getLogger(__name__)
 
 
 class DatasetFormatError(ValueError):
@@ -89,6 +101,7 @@ class SequenceInfo:
     needle_tips: np.ndarray | None = field(default=None, repr=False)  # (N, 2) x, y pixels; NaN where absent
     needle_shafts: list[np.ndarray] | None = field(default=None, repr=False)  # N arrays (K, 2) x, y px; (0, 2) where absent
     attributes: dict = field(default_factory=dict)  # sequence.json
+    image_size: tuple[int, int] | None = None  # (H, W) of dataset.json, which every file is checked against on loading
 
     @property
     def name(self) -> str:
@@ -114,15 +127,19 @@ class SequenceInfo:
         """The imaging region, bool ``(H, W)`` (True on B-mode pixels); a one-line error when the sequence has none."""
         if not self.has_region:
             raise DatasetFormatError(f"{self.region_path}: missing (this sequence has no imaging-region mask)")
-        return np.asarray(Image.open(self.region_path), dtype=np.uint8) > 0
+        return np.asarray(_open_png(self.region_path, self.image_size, GRAYSCALE, decode=True), dtype=np.uint8) > 0
 
     def load_image(self, i: int) -> np.ndarray:
-        """Frame ``i`` (row index into the table) as float32 ``(H, W)`` in [0, 1]."""
-        return np.asarray(Image.open(self.frame_path(i)), dtype=np.float32) / 255.0
+        """Frame ``i`` (row index into the table) as float32 ``(H, W)`` in [0, 1]: an 8-bit frame / 255, an RGB(A)
+        frame its BT.601 luma / 255, a 16-bit frame / 65535 (:data:`FRAME_MODES`; reading logs the conversion)."""
+        image = _open_png(self.frame_path(i), self.image_size, FRAME_MODES, decode=True)
+        if image.mode in ("RGB", "RGBA"):
+            image = image.convert("L")  # ITU-R BT.601 luma
+        return np.asarray(image, dtype=np.float32) / (255.0 if image.mode == "L" else 65535.0)
 
     def load_mask(self, i: int) -> np.ndarray:
-        """Mask ``i`` as uint8 ``(H, W)`` with labels 0/1/2."""
-        return np.asarray(Image.open(self.mask_path(i)), dtype=np.uint8)
+        """Mask ``i`` as uint8 ``(H, W)`` with labels 0/1/2 (:data:`MASK_LABELS`)."""
+        return _read_mask(self.mask_path(i), self.image_size)
 
     def require_forces(self) -> np.ndarray:
         """``force_n`` ``(N,)``; a one-line error naming the sequence when it has none (a force-free kind)."""
@@ -133,7 +150,7 @@ class SequenceInfo:
 
     def load_flow(self, i: int) -> np.ndarray:
         """Ground-truth flow from frame 0 to frame ``i``, float32 ``(H, W, 2)``; NaN where it is undefined."""
-        return np.load(self.flow_path(i)).astype(np.float32, copy=False)
+        return _read_flow(self.flow_path(i), self.image_size)
 
 
 @dataclass(frozen=True)
@@ -145,9 +162,12 @@ class UltrasoundDataset:
     sequences: dict[str, list[SequenceInfo]]
 
     def split(self, name: str) -> list[SequenceInfo]:
+        """The sequences of split ``name``; a one-line error naming the dataset when it has none (no ``<name>/``
+        folder, or one without a sequence folder: reading leaves empty splits out)."""
         if name not in self.sequences:
             raise DatasetFormatError(
-                f"{self.root}: no split {name!r} (found: {', '.join(sorted(self.sequences)) or 'none'})"
+                f"{self.root}: no split {name!r}: expected a folder {name}/ holding at least one <sequence>/ folder, "
+                f"found split(s): {', '.join(sorted(self.sequences)) or 'none'}"
             )
         return self.sequences[name]
 
@@ -310,16 +330,25 @@ def _read_sequence(seq_dir: Path, split: str, info: DatasetInfo) -> SequenceInfo
         needle_tips=_read_needle(seq_dir / "needle.csv", frames, info.image_size),
         needle_shafts=_read_shafts(seq_dir / "shaft.csv", frames),
         attributes=_read_attributes(seq_dir / "sequence.json"),
+        image_size=info.image_size,
     )
-    h, w = info.image_size
+    size = info.image_size
     if seq.has_region:
-        _check_region(seq.region_path, (h, w))
-    for i in range(len(seq)):
-        _check_png(seq.frame_path(i), (h, w))
-        if seq.has_masks:
-            _check_png(seq.mask_path(i), (h, w))
-        if seq.has_flow:
-            _check_flow_file(seq.flow_path(i), (h, w))
+        _check_region(seq.region_path, size)
+    modes = Counter(_open_png(seq.frame_path(i), size, FRAME_MODES, decode=False).mode for i in range(len(seq)))
+    _check_listed(seq_dir / "frames", [seq.frame_path(i) for i in range(len(seq))])
+    if seq.has_masks:  # their labels are checked when each is loaded (decoding every mask here would triple the time)
+        for i in range(len(seq)):
+            _open_png(seq.mask_path(i), size, GRAYSCALE, decode=False)
+        _check_listed(seq_dir / "masks", [seq.mask_path(i) for i in range(len(seq))])
+    if seq.has_flow:
+        for i in range(len(seq)):
+            _read_flow(seq.flow_path(i), size, header_only=True)
+        _check_listed(seq_dir / "flow", [seq.flow_path(i) for i in range(len(seq))])
+    converted = {mode: n for mode, n in modes.items() if mode != "L"}
+    if converted:
+        log.info("%s: %s; read as grayscale in [0, 1] (colour: BT.601 luma; 16-bit: / 65535)", seq_dir / "frames",
+                 ", ".join(f"{n} {FRAME_MODES[mode]} frame(s)" for mode, n in sorted(converted.items())))
     return seq
 
 
@@ -344,6 +373,8 @@ def _read_meta(path: Path, required: tuple[str, ...] = REQUIRED_COLUMNS) -> dict
                 raise DatasetFormatError(f"{path}: line {line}: {col}={row[col]!r} is not a number") from None
             if not math.isfinite(v):
                 raise DatasetFormatError(f"{path}: line {line}: {col}={row[col]!r} is not finite")
+            if col == "force_n" and v < 0:  # the pressing force along the probe's axis (data/README.md)
+                raise DatasetFormatError(f"{path}: line {line}: force_n: expected a pressing force >= 0 N, got {v:g}")
             values.append(v)
         out[col] = np.asarray(values, dtype=np.float64)
     return out
@@ -400,35 +431,75 @@ def _frame_points(path: Path, columns: tuple[str, str], frames: np.ndarray):
             yield line, index[frame], (x, y)
 
 
-def _check_png(path: Path, size: tuple[int, int]) -> None:
+def _open_png(path: Path, size: tuple[int, int] | None, modes: dict[str, str], *, decode: bool) -> Image.Image:
+    """The image at ``path``, checked: present, a complete image file, one of ``modes`` (Pillow mode → what it is), of
+    ``size`` ``(H, W)`` (``None``: any). ``decode``: decode its pixels (the image returned holds them); else verify the
+    file's checksums only, without decoding (fast: validation of a whole dataset), and return it unusable but for
+    its ``mode`` and ``size``. Anything else is a one-line :class:`DatasetFormatError` naming the file."""
     if not path.is_file():
         raise DatasetFormatError(f"{path}: missing (listed in meta.csv)")
     try:
-        with Image.open(path) as im:
-            mode, (w, h) = im.mode, im.size
-    except OSError:
-        raise DatasetFormatError(f"{path}: not a readable image") from None
-    if mode != "L":
-        raise DatasetFormatError(f"{path}: expected 8-bit grayscale (PNG mode 'L'), got mode {mode!r}")
-    if (h, w) != size:
+        with Image.open(path) as image:
+            if decode:
+                image.load()
+            else:
+                image.verify()
+    except (OSError, SyntaxError, ValueError) as err:  # Pillow: unidentified, truncated or corrupt (bad checksum)
+        reason = "a file that is not an image" if isinstance(err, UnidentifiedImageError) else \
+            f"a truncated or corrupt one ({str(err).splitlines()[0] if str(err) else type(err).__name__})"
+        raise DatasetFormatError(f"{path}: expected a complete PNG image, got {reason}") from None
+    if image.mode not in modes:
+        kinds = list(dict.fromkeys(modes.values()))
+        raise DatasetFormatError(f"{path}: expected {', '.join(kinds[:-1]) + ' or ' if len(kinds) > 1 else ''}{kinds[-1]} "
+                                 f"(PNG mode {', '.join(map(repr, modes))}), got mode {image.mode!r}")
+    w, h = image.size
+    if size is not None and (h, w) != tuple(size):
         raise DatasetFormatError(f"{path}: image is {h}x{w}, dataset.json says {size[0]}x{size[1]}")
+    return image
+
+
+def _read_mask(path: Path, size: tuple[int, int] | None) -> np.ndarray:
+    """A mask PNG as uint8 ``(H, W)``: checked as :func:`_open_png` does, and holding only :data:`MASK_LABELS`."""
+    mask = np.asarray(_open_png(path, size, GRAYSCALE, decode=True), dtype=np.uint8)
+    if mask.max(initial=0) > max(MASK_LABELS):
+        found = np.unique(mask)
+        unknown = found[~np.isin(found, list(MASK_LABELS))]
+        raise DatasetFormatError(
+            f"{path}: expected mask labels {', '.join(f'{k} ({v})' for k, v in MASK_LABELS.items())}, got "
+            f"{', '.join(str(v) for v in unknown[:6])}{' ...' if len(unknown) > 6 else ''}")
+    return mask
+
+
+def _check_listed(folder: Path, listed: list[Path]) -> None:
+    """Every file of ``folder`` with the suffix of ``listed`` is one of them (one per meta.csv row): a frame count in
+    meta.csv that disagrees with the files is a one-line error naming the folder."""
+    names = {p.name for p in listed}
+    extra = sorted(p.name for p in folder.glob(f"*{listed[0].suffix}") if p.name not in names) if listed else []
+    if extra:
+        raise DatasetFormatError(
+            f"{folder}: expected one file per meta.csv row ({len(names)}), got {len(extra)} more not listed there "
+            f"(e.g. {extra[0]}); list every frame in meta.csv or remove the file(s)")
 
 
 def _check_region(path: Path, size: tuple[int, int]) -> None:
     """region.png: an 8-bit grayscale PNG of the frames' size holding only 0 and 255."""
-    _check_png(path, size)
-    values = np.unique(np.asarray(Image.open(path)))
+    values = np.unique(np.asarray(_open_png(path, size, GRAYSCALE, decode=True)))
     if not set(values.tolist()) <= {0, 255}:
         raise DatasetFormatError(f"{path}: an imaging-region mask holds only 0 (outside) and 255 (inside), "
                                  f"found {', '.join(str(v) for v in values[:6])}")
 
 
-def _check_flow_file(path: Path, size: tuple[int, int]) -> None:
+def _read_flow(path: Path, size: tuple[int, int] | None, *, header_only: bool = False) -> np.ndarray:
+    """A flow file as float32 ``(H, W, 2)`` of the frames' ``size`` (``None``: any); ``header_only``: memory-mapped,
+    its data not read (validation). Anything else is a one-line :class:`DatasetFormatError` naming the file."""
+    expected = f"float32 {(*size, 2) if size is not None else '(H, W, 2)'}"
     if not path.is_file():
         raise DatasetFormatError(f"{path}: missing (flow/ exists, so every frame needs one)")
     try:
-        arr = np.load(path, mmap_mode="r")
-    except (OSError, ValueError):
-        raise DatasetFormatError(f"{path}: not a readable .npy file") from None
-    if arr.shape != (*size, 2) or arr.dtype != np.float32:
-        raise DatasetFormatError(f"{path}: expected float32 {(*size, 2)}, got {arr.dtype} {arr.shape}")
+        arr = np.load(path, mmap_mode="r" if header_only else None)
+    except (OSError, ValueError, EOFError):
+        raise DatasetFormatError(f"{path}: expected a .npy file of {expected}, got a truncated or unreadable one") from None
+    shape_ok = arr.shape == (*size, 2) if size is not None else (arr.ndim == 3 and arr.shape[-1] == 2)
+    if not shape_ok or arr.dtype != np.float32:
+        raise DatasetFormatError(f"{path}: expected {expected}, got {arr.dtype} {arr.shape}")
+    return arr

@@ -28,7 +28,7 @@ from torch import nn
 
 from usflow.baselines.base import Registrar, check_flow_init, check_pair_batch
 from usflow.flow import compose, warp
-from usflow.torch_files import load_torch_file
+from usflow.torch_files import describe_torch_file, load_state_dict_exactly, load_torch_file
 
 FLOW_SCALE = 20.0  # predictions are flows in px / FLOW_SCALE (FlowNet's scaling of its training targets)
 # FlowNetS's encoder, one stride-2 level each (conv1 … conv6): (channels at width 1, kernel, followed by a
@@ -148,19 +148,17 @@ CHECKPOINT_FLOWNET = re.compile(r"^net\.(?:stages\.(\d+)\.)?flownet\.")
 def load_flownet_weights(net: FlowNetRegistrar, path: str | Path) -> None:
     """Load a FlowNet from a local usflow checkpoint or weights file (never a download): its network, or its
     pipeline's last FlowNet stage; clear errors otherwise."""
-    state = load_torch_file(path, argument="model.net.pretrained", expected="a usflow checkpoint or weights file of a FlowNet")
-    state = state.get("state_dict") if isinstance(state, dict) else None
+    expected = "a usflow checkpoint or weights file of a FlowNet"
+    contents = load_torch_file(path, argument="model.net.pretrained", expected=expected)
+    state = contents.get("state_dict") if isinstance(contents, dict) else None
     owners = {m.group(1) for k in state if (m := CHECKPOINT_FLOWNET.match(k))} if isinstance(state, dict) else set()
     if not owners:
-        raise ValueError(f"model.net.pretrained={path}: expected a usflow checkpoint or weights file of a FlowNet "
-                         "(no 'net.flownet.' weights)")
+        raise ValueError(f"model.net.pretrained={path}: expected {expected} (no 'net.flownet.' weights), "
+                         f"got {describe_torch_file(contents)}")
     prefix = "net." if None in owners else f"net.stages.{max(owners, key=int)}."
     state = {k[len(prefix) :]: v for k, v in state.items() if k.startswith(prefix + "flownet.")}
-    own = net.state_dict()
-    mismatched = sorted(set(own) ^ set(state)) or [k for k in own if own[k].shape != state[k].shape]
-    if mismatched:
-        raise ValueError(f"model.net.pretrained={path}: does not match a FlowNet of width {net.width} (e.g. {mismatched[0]!r})")
-    net.load_state_dict(state)
+    load_state_dict_exactly(net, state, argument="model.net.pretrained", path=path,
+                            expected=f"a FlowNet of width {net.width}")
 
 
 def _padding(h: int, w: int) -> tuple[int, int, int, int]:

@@ -24,7 +24,7 @@ from torchvision.models.optical_flow import raft_large, raft_small
 from torchvision.models.optical_flow._utils import make_coords_grid, upsample_flow
 
 from usflow.baselines.base import Registrar, check_flow_init, check_pair_batch
-from usflow.torch_files import load_torch_file
+from usflow.torch_files import describe_torch_file, load_state_dict_exactly, load_torch_file
 
 VARIANTS = {"raft_small": raft_small, "raft_large": raft_large}
 
@@ -157,8 +157,9 @@ def load_raft_weights(raft: torch.nn.Module, path: str | Path, variant: str) -> 
     """Load RAFT weights from a local file (never a download): a torchvision state dict, or a usflow checkpoint
     or weights file of a RAFT registrar (e.g. ``experiment=uraft_pretrain``) or of a pipeline, whose last RAFT
     stage is taken; clear errors otherwise."""
-    state = load_torch_file(path, argument="model.net.pretrained", expected=f"a torchvision {variant} state dict or usflow checkpoint")
-    state = state.get("state_dict", state) if isinstance(state, dict) else state
+    expected = f"a torchvision {variant} state dict or a usflow checkpoint of a RAFT"
+    contents = load_torch_file(path, argument="model.net.pretrained", expected=expected)
+    state = contents.get("state_dict", contents) if isinstance(contents, dict) else contents
     if not isinstance(state, dict):
         raise ValueError(f"model.net.pretrained={path}: expected a state dict, got {type(state).__name__}")
     owners = {m.group(1) for k in state if (m := CHECKPOINT_RAFT.match(k))}  # None: the net itself; "k": stage k
@@ -166,13 +167,10 @@ def load_raft_weights(raft: torch.nn.Module, path: str | Path, variant: str) -> 
         last = None if None in owners else max(owners, key=int)
         prefix = "net.raft." if last is None else f"net.stages.{last}.raft."
         state = {k[len(prefix) :]: v for k, v in state.items() if k.startswith(prefix)}
-    result = raft.load_state_dict(state, strict=False)
-    if result.missing_keys or result.unexpected_keys:
-        raise ValueError(
-            f"model.net.pretrained={path}: does not match {variant} "
-            f"({len(result.missing_keys)} missing, {len(result.unexpected_keys)} unexpected keys, "
-            f"e.g. {(result.missing_keys or result.unexpected_keys)[0]!r})"
-        )
+    elif state is not contents:  # a usflow checkpoint of another network
+        raise ValueError(f"model.net.pretrained={path}: expected {expected} ('net.raft.' weights), "
+                         f"got {describe_torch_file(contents)} without them")
+    load_state_dict_exactly(raft, state, argument="model.net.pretrained", path=path, expected=variant)
 
 
 def _padding(h: int, w: int, min_size: int) -> tuple[int, int, int, int]:

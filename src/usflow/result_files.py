@@ -1,0 +1,40 @@
+"""Writing result files (tables, CSV, JSON, figures, checkpoints) atomically: each is written beside its path as
+``<name>.partial`` and renamed onto it, so an interrupted writer never leaves a half file under the real name.
+A result file that exists is never written over unless the caller says so (a run's own checkpoint, say)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from pathlib import Path
+
+__all__ = ["partial_path", "write_atomic", "write_text_atomic"]
+
+
+def partial_path(path: str | Path) -> Path:
+    """Where ``path`` is written before it is renamed into place."""
+    path = Path(path)
+    return path.with_name(path.name + ".partial")
+
+
+def write_atomic(path: str | Path, write: Callable[[Path], object], *, overwrite: bool = False) -> Path:
+    """``write(partial)`` writes the file's content to the path it is given; it is then renamed to ``path``.
+
+    Without ``overwrite``, an existing ``path`` is a one-line :class:`FileExistsError` and nothing is written.
+    """
+    path = Path(path)
+    if path.exists() and not overwrite:
+        raise FileExistsError(f"{path}: exists; results are never written over (choose a new output folder)")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = partial_path(path)
+    try:
+        write(partial)
+        os.replace(partial, path)
+    finally:
+        partial.unlink(missing_ok=True)
+    return path
+
+
+def write_text_atomic(path: str | Path, text: str, *, overwrite: bool = False) -> Path:
+    """:func:`write_atomic` of a text file."""
+    return write_atomic(path, lambda partial: partial.write_text(text), overwrite=overwrite)
