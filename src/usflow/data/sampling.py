@@ -88,7 +88,8 @@ class ResumableDataLoader(DataLoader):
 
     def __init__(self, dataset: Dataset, *, shuffle: bool = False, seed: int | None = None, **kwargs):
         order = SeededOrder(len(dataset), shuffle=shuffle, seed=torch.initial_seed() if seed is None else seed)
-        super().__init__(SeededItems(dataset), sampler=order, **kwargs)
+        # its own generator: creating an iterator draws a worker base seed, which would consume the global one
+        super().__init__(SeededItems(dataset), sampler=order, generator=torch.Generator().manual_seed(order.seed), **kwargs)
         self.order = order
         self._consumed = 0  # batches of the current epoch handed out, skipped ones included
 
