@@ -4,17 +4,20 @@ A result file that exists is never written over unless the caller says so (a run
 
 from __future__ import annotations
 
+import csv
+import io
 import os
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["partial_path", "write_atomic", "write_text_atomic"]
+__all__ = ["partial_path", "write_atomic", "write_text_atomic", "write_csv_atomic", "save_figure"]
 
 
 def partial_path(path: str | Path) -> Path:
-    """Where ``path`` is written before it is renamed into place."""
+    """Where ``path`` is written before it is renamed into place: ``<stem>.partial<suffix>`` (writers that pick a
+    format by the suffix, OpenCV's and matplotlib's, still find it)."""
     path = Path(path)
-    return path.with_name(path.name + ".partial")
+    return path.with_name(f"{path.stem}.partial{path.suffix}")
 
 
 def write_atomic(path: str | Path, write: Callable[[Path], object], *, overwrite: bool = False) -> Path:
@@ -38,3 +41,24 @@ def write_atomic(path: str | Path, write: Callable[[Path], object], *, overwrite
 def write_text_atomic(path: str | Path, text: str, *, overwrite: bool = False) -> Path:
     """:func:`write_atomic` of a text file."""
     return write_atomic(path, lambda partial: partial.write_text(text), overwrite=overwrite)
+
+
+def write_csv_atomic(path: str | Path, header: list[str], rows, *, overwrite: bool = False) -> Path:
+    """:func:`write_atomic` of a CSV file: ``header``, then each row (a sequence of cells)."""
+    text = io.StringIO(newline="")
+    writer = csv.writer(text)
+    writer.writerow(header)
+    writer.writerows(rows)
+    return write_atomic(path, lambda partial: partial.write_text(text.getvalue(), newline=""), overwrite=overwrite)
+
+
+def save_figure(fig, path: str | Path, *, dpi: int = 110, overwrite: bool = False) -> Path:
+    """:func:`write_atomic` of a matplotlib figure (format from the suffix, PNG by default); the figure is closed."""
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    try:
+        return write_atomic(path, lambda partial: fig.savefig(partial, dpi=dpi, format=path.suffix[1:] or "png"),
+                            overwrite=overwrite)
+    finally:
+        plt.close(fig)

@@ -41,9 +41,9 @@ def test_mixed_image_sizes_are_refused(tiny_dataset):
         read_dataset(tiny_dataset)
 
 
-def test_color_image_is_refused(tiny_dataset):
-    Image.fromarray(np.zeros((64, 64, 3), np.uint8)).save(_first_seq(tiny_dataset) / "frames" / "000002.png")
-    with pytest.raises(DatasetFormatError, match="8-bit grayscale"):
+def test_palette_image_is_refused(tiny_dataset):  # RGB and 16-bit frames are converted: tests/test_bad_input.py
+    Image.fromarray(np.zeros((64, 64), np.uint8)).convert("P").save(_first_seq(tiny_dataset) / "frames" / "000002.png")
+    with pytest.raises(DatasetFormatError, match="000002.png: expected 8-bit grayscale.*got mode 'P'"):
         read_dataset(tiny_dataset)
 
 

@@ -6,6 +6,7 @@ file is a failure (install the ``dev`` extra), never a skip, and nothing is down
 """
 
 import json
+import logging
 from pathlib import Path
 
 import cv2
@@ -324,6 +325,16 @@ def test_force_log_aligned_with_a_clock_offset(tmp_path):
     np.testing.assert_allclose(seq.require_forces(), expected, atol=1e-5)
     assert seq.force_n[3] == pytest.approx(4.0) and seq.force_n[6] == pytest.approx(8.0)  # t = 0.2 s, 0.4 s
     assert seq.attributes["force_log"] == "ft.csv" and seq.attributes["n_frames_dropped"] == 0
+
+
+def test_a_log_below_zero_off_the_skin_is_read_as_no_force(tmp_path, caplog):
+    log = _force_log(tmp_path / "ft.csv", [(10.0, -0.3), (10.2, 4.0), (10.5, 10.0), (11.0, -0.1)])
+    with caplog.at_level(logging.WARNING):
+        root = import_scan(_video(tmp_path / "v.avi"), tmp_path / "palp", force_log=log, force_clock_offset_s=-10.0,
+                           progress=False)
+    _, seq = sequence(root)  # readable: the format refuses negative forces
+    assert seq.force_n.min() >= 0 and seq.force_n[0] == 0.0
+    assert "2 of 4 samples below 0 N (min -0.3 N) read as 0 N" in caplog.text
 
 
 def test_frames_outside_the_log_are_an_error_or_dropped(tmp_path):

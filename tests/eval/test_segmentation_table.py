@@ -214,11 +214,16 @@ def test_eval_task_segmentation_writes_the_tables_and_figures(tmp_path, monkeypa
                                   segment(sequence.load_image(5), checkpoint=runs / "2" / "checkpoints" / "best.ckpt"))
     assert not np.array_equal(shown["predictions"]["d2"], shown["predictions"]["d2_d10_kvar"])  # two networks
 
-    (out / "fig58_prediction.png").unlink()
+    first = (out / "table51.md").read_text()
+    with pytest.raises(FileExistsError, match=r"table51.csv: exists; results are never written over"):
+        evaluate(cfg)  # into the same folder: refused, the first results kept
+    assert (out / "table51.md").read_text() == first
+    cfg.paths.output_dir = str(tmp_path / "again")
     cfg.segmentation.figure_seed = 1  # d2_d10_kvar has no seed-1 run, d2's has no checkpoint
     with caplog.at_level(logging.WARNING, logger="usflow"):
         evaluate(cfg)
-    assert not (out / "fig58_prediction.png").exists() and (out / "table51.md").is_file()
+    again = tmp_path / "again"
+    assert not (again / "fig58_prediction.png").exists() and (again / "table51.md").is_file()
     assert "d2, d2_d10_kvar at seed 1" in caplog.text and "fig58_prediction.png skipped" in caplog.text
     cfg.segmentation.runs = None
     with pytest.raises(ValueError, match="segmentation.runs: expected the folder"):

@@ -23,6 +23,7 @@ from usflow.eval.video_figures import image_strip, respiratory_figure, write_sid
 from usflow.flow import warp
 from usflow.registration import registrar_for
 from usflow.streaming import StreamingRegistrar, register_sequence, takes_warm_start
+from usflow.result_files import save_figure
 
 RESPIRATORY_COLUMNS = {
     "rate_true_bpm": ("true rate /min", "{:.2f}"),
@@ -127,7 +128,7 @@ def evaluate_respiratory(cfg: DictConfig) -> list[dict]:
                 _write_compensation_media(out_dir, seq, name, frames, compensated, fps)
         fig = respiratory_figure(np.arange(len(seq)) / fps, before_gt if before_gt is not None else before_rereg,
                                  after, spectra, seq.attributes.get("rate_bpm"), title=seq.name)
-        fig.savefig(out_dir / f"respiratory_{seq.name}.png", dpi=100)
+        save_figure(fig, out_dir / f"respiratory_{seq.name}.png", dpi=100)
     rows += _respiratory_summary(rows)
     md, _ = write_tables(rows, out_dir, "respiratory", RESPIRATORY_COLUMNS)
     print(md.read_text())

@@ -14,7 +14,7 @@ from tqdm.auto import tqdm
 
 from usflow.cli.common import log
 from usflow.data.synthesis import location_pair
-from usflow.eval.figures import save_figure
+from usflow.result_files import save_figure
 from usflow.eval.synthesis import force_columns, synthesis_metrics, write_force_tables
 from usflow.eval.synthesis_figures import metric_against_force
 from usflow.eval.video_figures import image_strip

@@ -46,8 +46,8 @@ FORCE_INDEXED_KINDS = ("palpation", "scanning", "scanning_paired")
 FORCE_FREE_KINDS = ("respiratory", "needle", "clip")  # clip: an imported scan without a force log
 SPLITS = ("train", "val", "test")
 MASK_LABELS = {0: "background", 1: "vein", 2: "artery"}
-# PNG modes a frame may have (Pillow's names) → how it is described; every other image is mode "L" (8-bit grayscale).
-# Colour frames are read as their BT.601 luma, 16-bit ones scaled from 0..65535 (SequenceInfo.load_image).
+# PNG modes a frame may have (Pillow's names) → what a message calls them. Colour frames are read as their BT.601 luma,
+# 16-bit ones scaled from 0..65535 (SequenceInfo.load_image). Masks and region.png are 8-bit grayscale only.
 FRAME_MODES = {"L": "8-bit grayscale", "RGB": "RGB colour", "RGBA": "RGBA colour", "I;16": "16-bit grayscale",
                "I;16B": "16-bit grayscale", "I": "16-bit grayscale"}
 GRAYSCALE = {"L": "8-bit grayscale"}  # masks and region.png
@@ -332,19 +332,19 @@ def _read_sequence(seq_dir: Path, split: str, info: DatasetInfo) -> SequenceInfo
         attributes=_read_attributes(seq_dir / "sequence.json"),
         image_size=info.image_size,
     )
-    size = info.image_size
+    size, rows = info.image_size, range(len(seq))
     if seq.has_region:
         _check_region(seq.region_path, size)
-    modes = Counter(_open_png(seq.frame_path(i), size, FRAME_MODES, decode=False).mode for i in range(len(seq)))
-    _check_listed(seq_dir / "frames", [seq.frame_path(i) for i in range(len(seq))])
+    modes = Counter(_open_png(seq.frame_path(i), size, FRAME_MODES, decode=False).mode for i in rows)
+    _check_listed(seq_dir / "frames", [seq.frame_path(i) for i in rows])
     if seq.has_masks:  # their labels are checked when each is loaded (decoding every mask here would triple the time)
-        for i in range(len(seq)):
+        for i in rows:
             _open_png(seq.mask_path(i), size, GRAYSCALE, decode=False)
-        _check_listed(seq_dir / "masks", [seq.mask_path(i) for i in range(len(seq))])
+        _check_listed(seq_dir / "masks", [seq.mask_path(i) for i in rows])
     if seq.has_flow:
-        for i in range(len(seq)):
+        for i in rows:
             _read_flow(seq.flow_path(i), size, header_only=True)
-        _check_listed(seq_dir / "flow", [seq.flow_path(i) for i in range(len(seq))])
+        _check_listed(seq_dir / "flow", [seq.flow_path(i) for i in rows])
     converted = {mode: n for mode, n in modes.items() if mode != "L"}
     if converted:
         log.info("%s: %s; read as grayscale in [0, 1] (colour: BT.601 luma; 16-bit: / 65535)", seq_dir / "frames",
@@ -445,9 +445,11 @@ def _open_png(path: Path, size: tuple[int, int] | None, modes: dict[str, str], *
             else:
                 image.verify()
     except (OSError, SyntaxError, ValueError) as err:  # Pillow: unidentified, truncated or corrupt (bad checksum)
-        reason = "a file that is not an image" if isinstance(err, UnidentifiedImageError) else \
-            f"a truncated or corrupt one ({str(err).splitlines()[0] if str(err) else type(err).__name__})"
-        raise DatasetFormatError(f"{path}: expected a complete PNG image, got {reason}") from None
+        if isinstance(err, UnidentifiedImageError):
+            got = "a file that is not an image"
+        else:
+            got = f"a truncated or corrupt one ({(str(err).splitlines() or [type(err).__name__])[0]})"
+        raise DatasetFormatError(f"{path}: expected a complete PNG image, got {got}") from None
     if image.mode not in modes:
         kinds = list(dict.fromkeys(modes.values()))
         raise DatasetFormatError(f"{path}: expected {', '.join(kinds[:-1]) + ' or ' if len(kinds) > 1 else ''}{kinds[-1]} "

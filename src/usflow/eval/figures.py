@@ -51,11 +51,3 @@ def registration_panel(
     fig.tight_layout()
     return fig
 
-
-def save_figure(fig, path) -> None:
-    """Write ``fig`` as PNG (folders created) and close it."""
-    from pathlib import Path
-
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)

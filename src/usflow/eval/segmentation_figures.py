@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from usflow.eval.figures import save_figure  # noqa: E402
+from usflow.result_files import save_figure  # noqa: E402
 from usflow.eval.segmentation import SEGMENTATION_COLUMNS, vessel_iou  # noqa: E402
 from usflow.eval.segmentation_table import BIN_NAMES  # noqa: E402
 

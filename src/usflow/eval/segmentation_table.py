@@ -23,6 +23,7 @@ from usflow.data.segmentation_sets import TRAINING_SETS
 from usflow.eval.segmentation import FORCE_BINS, SEGMENTATION_COLUMNS, force_bin
 from usflow.eval.statistics import SEED_SUFFIX, merge_seeds
 from usflow.eval.tables import format_cell
+from usflow.result_files import write_csv_atomic, write_text_atomic
 
 __all__ = ["BIN_NAMES", "find_runs", "read_runs", "validation_score", "collect_runs", "table51", "write_table51"]
 
@@ -142,25 +143,21 @@ def write_table51(rows: Sequence[dict], out_dir: str | Path) -> list[Path]:
 
 def _write_pivot(rows: Sequence[dict], out_dir: Path, stem: str, columns: list[tuple[str, str, str]]) -> list[Path]:
     """One row per training set (rows' ``method``, in order), one column per ``(header, metric, pair_set)``."""
-    out_dir.mkdir(parents=True, exist_ok=True)
     cells: dict[str, dict[str, dict]] = {}  # training set → pair set → row
     for row in rows:
         cells.setdefault(row["method"], {})[row["pair_set"]] = row
     header = ["training set", "seeds", *[c[0] for c in columns]]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    csv_path = out_dir / f"{stem}.csv"
-    with open(csv_path, "w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(["train_set", "n_seeds", *[f"{m} {p}{s}" for _, m, p in columns for s in ("", " std")]])
-        for name, by_set in cells.items():
-            picked = [by_set.get(pair_set, {}) for _, _, pair_set in columns]
-            n_seeds = next(iter(by_set.values())).get("n_seeds", 1)
-            writer.writerow([name, n_seeds, *[r.get(f"{m}{s}", "") for r, (_, m, _) in zip(picked, columns)
-                                              for s in ("", "_std")]])
-            means = [_mean_std(r, m) for r, (_, m, _) in zip(picked, columns)]
-            lines.append("| " + " | ".join([name, str(n_seeds), *means]) + " |")
-    md_path = out_dir / f"{stem}.md"
-    md_path.write_text("\n".join(lines) + "\n")
+    csv_rows = []
+    for name, by_set in cells.items():
+        picked = [by_set.get(pair_set, {}) for _, _, pair_set in columns]
+        n_seeds = next(iter(by_set.values())).get("n_seeds", 1)
+        csv_rows.append([name, n_seeds, *[r.get(f"{m}{s}", "") for r, (_, m, _) in zip(picked, columns) for s in ("", "_std")]])
+        means = [_mean_std(r, m) for r, (_, m, _) in zip(picked, columns)]
+        lines.append("| " + " | ".join([name, str(n_seeds), *means]) + " |")
+    header = ["train_set", "n_seeds", *[f"{m} {p}{s}" for _, m, p in columns for s in ("", " std")]]
+    csv_path = write_csv_atomic(out_dir / f"{stem}.csv", header, csv_rows)
+    md_path = write_text_atomic(out_dir / f"{stem}.md", "\n".join(lines) + "\n")
     return [md_path, csv_path]
 
 

@@ -8,7 +8,6 @@ frame's own force.
 
 from __future__ import annotations
 
-import csv
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -20,6 +19,7 @@ from torchmetrics.functional.image import peak_signal_noise_ratio
 from usflow.data.datasets import nearest_frame
 from usflow.eval.metrics import label_iou, ssim
 from usflow.eval.tables import format_cell
+from usflow.result_files import write_csv_atomic, write_text_atomic
 
 __all__ = ["SYNTHESIS_COLUMNS", "psnr", "synthesis_metrics", "force_columns", "write_force_tables"]
 
@@ -65,18 +65,15 @@ def write_force_tables(values: Mapping[str, Mapping[float, Mapping[str, list[flo
     locations per force, and the mean over ``highlight`` = (low, high) N when given) and ``<stem>.csv`` (method,
     force_n, metric, mean, std, n_locations). Returns both paths."""
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     methods = list(values)
     forces = sorted({f for by_force in values.values() for f in by_force})
-    csv_path = out_dir / f"{stem}.csv"
-    with open(csv_path, "w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(["method", "force_n", "metric", "mean", "std", "n_locations"])
-        for method in methods:
-            for force in forces:
-                for metric, v in values[method].get(force, {}).items():
-                    v = np.asarray(v, dtype=float)
-                    writer.writerow([method, force, metric, *_mean_std(v), int(np.isfinite(v).sum())])
+    csv_rows = []
+    for method in methods:
+        for force in forces:
+            for metric, v in values[method].get(force, {}).items():
+                v = np.asarray(v, dtype=float)
+                csv_rows.append([method, force, metric, *_mean_std(v), int(np.isfinite(v).sum())])
+    csv_path = write_csv_atomic(out_dir / f"{stem}.csv", ["method", "force_n", "metric", "mean", "std", "n_locations"], csv_rows)
     lines = []
     for metric, (header, fmt) in SYNTHESIS_COLUMNS.items():
         if not any(metric in by_metric for m in methods for by_metric in values[m].values()):
@@ -92,8 +89,7 @@ def write_force_tables(values: Mapping[str, Mapping[float, Mapping[str, list[flo
                 cells.append(format_cell(float(np.mean(band)) if band else float("nan"), fmt))
             lines.append("| " + " | ".join([method, *cells]) + " |")
         lines.append("")
-    md_path = out_dir / f"{stem}.md"
-    md_path.write_text("\n".join(lines))
+    md_path = write_text_atomic(out_dir / f"{stem}.md", "\n".join(lines))
     return md_path, csv_path
 
 

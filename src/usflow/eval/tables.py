@@ -6,13 +6,13 @@ merged over training seeds, ``<metric>_std`` and ``n_seeds``, shown as "mean ± 
 
 from __future__ import annotations
 
-import csv
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from usflow.eval.statistics import epe_statistics, location_means, nan_mean, paired_bootstrap_difference
+from usflow.result_files import write_csv_atomic, write_text_atomic
 
 # column → (header, format); metrics a method/dataset lacks are left blank
 REGISTRATION_COLUMNS = {
@@ -85,20 +85,16 @@ def difference_rows(results: Mapping[str, Mapping[str, Mapping[str, Sequence]]],
 
 
 def write_tables(rows: list[dict], out_dir: str | Path, stem: str, columns: dict = REGISTRATION_COLUMNS) -> tuple[Path, Path]:
-    """Write ``<stem>.md`` (sorted by pair set, then method) and ``<stem>.csv``; return both paths."""
+    """Write ``<stem>.md`` (sorted by pair set, then method) and ``<stem>.csv``, atomically and never over an
+    existing file; return both paths."""
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     rows = sorted(rows, key=lambda r: (r["pair_set"], r["method"]))
     present = [c for c in columns if any(c in r for r in rows)]
     with_std = {c for c in present if any(f"{c}_std" in r for r in rows)}
     seeds = ["n_seeds"] if any("n_seeds" in r for r in rows) else []
-    csv_path = out_dir / f"{stem}.csv"
-    with open(csv_path, "w", newline="") as fh:
-        fields = [f for c in present for f in ((c, f"{c}_std") if c in with_std else (c,))]
-        writer = csv.DictWriter(fh, fieldnames=["method", "pair_set", "n_pairs", *seeds, *fields])
-        writer.writeheader()
-        for r in rows:
-            writer.writerow({k: r.get(k, "") for k in writer.fieldnames})
+    fields = ["method", "pair_set", "n_pairs", *seeds,
+              *[f for c in present for f in ((c, f"{c}_std") if c in with_std else (c,))]]
+    csv_path = write_csv_atomic(out_dir / f"{stem}.csv", fields, [[r.get(k, "") for k in fields] for r in rows])
     header = ["method", "pairs", "n", *[columns[c][0] for c in present]]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for r in rows:
@@ -106,8 +102,7 @@ def write_tables(rows: list[dict], out_dir: str | Path, stem: str, columns: dict
         cells = [method, r["pair_set"], str(r["n_pairs"])]
         cells += [_cell(r, c, columns[c][1]) for c in present]
         lines.append("| " + " | ".join(cells) + " |")
-    md_path = out_dir / f"{stem}.md"
-    md_path.write_text("\n".join(lines) + "\n")
+    md_path = write_text_atomic(out_dir / f"{stem}.md", "\n".join(lines) + "\n")
     return md_path, csv_path
 
 

@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from usflow.eval.respiratory import Spectrum  # noqa: E402
+from usflow.result_files import save_figure, write_atomic  # noqa: E402
 
 __all__ = ["respiratory_figure", "image_strip", "write_side_by_side_video"]
 
@@ -58,26 +59,25 @@ def image_strip(rows: Mapping[str, np.ndarray], labels: Sequence[str], out_path:
             ax.set_title(labels[i], fontsize=8)
         axes[r, 0].set_ylabel(name, fontsize=8)
     fig.tight_layout()
-    out_path = Path(out_path)
-    fig.savefig(out_path, dpi=100)
-    plt.close(fig)
-    return out_path
+    return save_figure(fig, out_path, dpi=100)
 
 
 def write_side_by_side_video(panels: Mapping[str, np.ndarray], out_path: str | Path, *, fps: float) -> Path:
     """An mp4 (OpenCV, ``mp4v``) with the ``(T, H, W)`` uint8 sequences of ``panels`` side by side, each labelled."""
     names = list(panels)
     t, h, w = panels[names[0]].shape
-    out_path = Path(out_path)
-    writer = cv2.VideoWriter(str(out_path), cv2.VideoWriter_fourcc(*"mp4v"), float(fps), (w * len(names), h), isColor=False)
-    if not writer.isOpened():
-        raise RuntimeError(f"{out_path}: OpenCV could not open an mp4 writer (codec mp4v)")
-    try:
-        for i in range(t):
-            frame = np.concatenate([np.asarray(panels[n][i], np.uint8) for n in names], axis=1)
-            for k, name in enumerate(names):
-                cv2.putText(frame, name, (k * w + 4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, 255, 1, cv2.LINE_AA)
-            writer.write(frame)
-    finally:
-        writer.release()
-    return out_path
+
+    def write(partial: Path) -> None:
+        writer = cv2.VideoWriter(str(partial), cv2.VideoWriter_fourcc(*"mp4v"), float(fps), (w * len(names), h), isColor=False)
+        if not writer.isOpened():
+            raise RuntimeError(f"{out_path}: OpenCV could not open an mp4 writer (codec mp4v)")
+        try:
+            for i in range(t):
+                frame = np.concatenate([np.asarray(panels[n][i], np.uint8) for n in names], axis=1)
+                for k, name in enumerate(names):
+                    cv2.putText(frame, name, (k * w + 4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, 255, 1, cv2.LINE_AA)
+                writer.write(frame)
+        finally:
+            writer.release()
+
+    return write_atomic(out_path, write)

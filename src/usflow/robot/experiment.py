@@ -38,6 +38,7 @@ from usflow.robot.kinematics import Kinematics
 from usflow.robot.loop import ScanLog, run_scan
 from usflow.robot.surfaces import Surface
 from usflow.robot.trajectories import Trajectory
+from usflow.result_files import write_atomic, write_text_atomic
 
 __all__ = ["HOME_Q", "run_experiment", "simulate_scan", "scan_statistics", "results_table", "locked_pose",
            "start_joints", "approach_pose"]
@@ -151,15 +152,15 @@ def run_experiment(cfg: DictConfig) -> dict:
         imaging = imager(log.t_s, log.position, rotations, trajectory, start_s=cfg.hold_s)
         runs[key] = scan_statistics(log, imaging, surface, cfg.hold_s)
         logs[key], frames[key], names[key] = log, imaging, controller.name
-        np.savez_compressed(out / f"traces_{key}.npz", **log.arrays(), frame_t_s=imaging.t_s,
-                            frame_x_mm=imaging.probe_x_mm, frame_force_n=imaging.force_n, frame_zncc=imaging.zncc,
-                            frame_coupling=imaging.coupling)
+        traces = {**log.arrays(), "frame_t_s": imaging.t_s, "frame_x_mm": imaging.probe_x_mm,
+                  "frame_force_n": imaging.force_n, "frame_zncc": imaging.zncc, "frame_coupling": imaging.coupling}
+        write_atomic(out / f"traces_{key}.npz", lambda partial, traces=traces: np.savez_compressed(partial, **traces))
     metrics = {"surface": surface.name, "trajectory": source.name, "controller": names["controller"], "names": names,
                "runs": runs, "planning": plan.metrics, "sweep_start_s": float(cfg.hold_s),
                "desired_force_n": imager.desired_force_n, "simulation_wall_s": time.perf_counter() - wall}
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    write_text_atomic(out / "metrics.json", json.dumps(metrics, indent=2))
     title = f"Scan on the {surface.name} surface, {metrics['trajectory']} trajectory"
-    (out / "results.md").write_text(f"# {title}\n\n{results_table(runs, names)}")
+    write_text_atomic(out / "results.md", f"# {title}\n\n{results_table(runs, names)}")
     sweep = {names[k]: log.wrench[log.t_s >= cfg.hold_s, :3] for k, log in logs.items()}
     plots.force_boxplots(sweep, out / "force_boxplots.png", desired=imager.desired_force_n)
     plots.traces(logs["controller"], surface, out / "traces.png", start_s=cfg.hold_s)

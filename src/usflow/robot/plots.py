@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
+from usflow.result_files import save_figure  # noqa: E402
 from usflow.robot.imaging import ImagingResult  # noqa: E402
 from usflow.robot.loop import ScanLog  # noqa: E402
 from usflow.robot.surfaces import Surface  # noqa: E402
@@ -24,8 +25,7 @@ _AXES = ("x", "y", "z")
 
 def _save(fig, path: Path) -> None:
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def force_boxplots(forces: dict[str, np.ndarray], path: Path, desired: float = 8.0) -> None:

@@ -15,6 +15,7 @@ from omegaconf import DictConfig
 
 from usflow.robot import plots
 from usflow.robot.experiment import results_table
+from usflow.result_files import write_text_atomic
 
 __all__ = ["ScanSummary", "write_summary"]
 
@@ -51,7 +52,7 @@ def write_summary(sweep_dir: str | Path) -> str:
     for label, by_group in zncc.items():
         text.append(f"| {label} | " + " | ".join(f"{by_group[c]:.3f}" if c in by_group else "-" for c in columns) + " |")
     markdown = "\n".join(text) + "\n"
-    (sweep_dir / "summary.md").write_text(markdown)
+    write_text_atomic(sweep_dir / "summary.md", markdown)
     return markdown
 
 

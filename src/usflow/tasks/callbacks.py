@@ -10,7 +10,8 @@ from pathlib import Path
 import lightning as L
 from lightning.pytorch.loggers import TensorBoardLogger
 
-from usflow.eval.figures import registration_panel, save_figure
+from usflow.eval.figures import registration_panel
+from usflow.result_files import save_figure
 from usflow.flow import flow_to_numpy
 
 log = logging.getLogger(__name__)

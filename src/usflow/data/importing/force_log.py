@@ -3,16 +3,22 @@
 Clocks: the frames' ``time_s`` count from the first frame; ``clock_offset_s`` is added to the log's times to put
 them on that clock (``t_frame = t_log + clock_offset_s``). Each frame's force is the log linearly interpolated at
 its time. A frame outside the log's span is an error, or (``outside="drop"``) left out of the import.
+
+The dataset format's ``force_n`` is the pressing force, never negative. A sensor's bias makes a log dip below 0 N
+where the probe is off the skin; those samples are read as 0 N (no contact), with one warning saying how many.
 """
 
 from __future__ import annotations
 
 import csv
+import logging
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+log = logging.getLogger(__name__)
 
 COLUMNS = ("time_s", "force_n")
 OUTSIDE = ("error", "drop")
@@ -56,7 +62,11 @@ def read_force_log(path: str | Path) -> ForceLog:
     if len(values) < 2:
         raise ValueError(f"force_log={path}: {len(values)} row(s); expected at least 2 to interpolate between")
     arr = np.asarray(values, np.float64)
-    return ForceLog(path=path, time_s=arr[:, 0], force_n=arr[:, 1])
+    negative = arr[:, 1] < 0
+    if negative.any():
+        log.warning("force_log=%s: %d of %d samples below 0 N (min %.3g N) read as 0 N: no pressing force (sensor bias "
+                    "off the skin)", path, negative.sum(), len(arr), arr[:, 1].min())
+    return ForceLog(path=path, time_s=arr[:, 0], force_n=np.maximum(arr[:, 1], 0.0))
 
 
 def align_forces(frame_time_s: np.ndarray, log: ForceLog, *, clock_offset_s: float = 0.0,
