@@ -5,13 +5,13 @@ import os
 import hydra
 from omegaconf import DictConfig
 
-from usflow.cli.errors import report_user_errors
+from usflow.cli.entry import entry_point
 
 os.environ.setdefault("USFLOW_ROOT", os.path.dirname(os.path.abspath(__file__)))
 
 
 @hydra.main(version_base="1.3", config_path="configs", config_name="generate")
-@report_user_errors
+@entry_point
 def main(cfg: DictConfig):
     from usflow.cli.generate import generate
 

@@ -7,13 +7,13 @@ import hydra
 from omegaconf import DictConfig
 
 from usflow.cli import run_folders  # noqa: F401  (registers the run-folder resolvers of configs/hydra/train.yaml)
-from usflow.cli.errors import report_user_errors
+from usflow.cli.entry import entry_point
 
 os.environ.setdefault("USFLOW_ROOT", os.path.dirname(os.path.abspath(__file__)))
 
 
 @hydra.main(version_base="1.3", config_path="configs", config_name="train")
-@report_user_errors
+@entry_point
 def main(cfg: DictConfig):
     from hydra.core.hydra_config import HydraConfig
 

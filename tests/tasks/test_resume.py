@@ -212,6 +212,9 @@ def test_a_run_killed_by_sigkill_resumes_from_its_step_checkpoint_to_the_uninter
 
     resumed = subprocess.run([*command, "ckpt_path=last"], env=env, capture_output=True, text=True, timeout=300)
     assert resumed.returncode == 0, resumed.stderr[-2000:]
+    printed = resumed.stdout + resumed.stderr
+    assert printed.count("Seed set to") == 1 and "Tip:" not in printed  # Lightning's lines once, no advertising
+    assert "uraft_us: training for 8 steps, resumed from" in printed
     assert list(logs.glob("train/runs/*")) == [run]  # the same folder
     assert (run / ".hydra" / "config.yaml").is_file() and list((run / ".hydra").glob("resumed_*/overrides.yaml"))
     _assert_same_run(_final(reference), _final(run))
@@ -233,3 +236,16 @@ def test_ckpt_path_must_be_a_training_checkpoint_of_this_model(tiny_dataset, tmp
         check_training_checkpoint(other, task, argument="ckpt_path")
     with pytest.raises(FileNotFoundError, match=r"ckpt_path=.*missing.ckpt: no checkpoint"):
         train_module.train(_cfg(tiny_dataset, tmp_path / "run", f"ckpt_path={tmp_path / 'missing.ckpt'}"))
+
+
+def test_a_user_error_is_one_line_with_status_1_and_recorded_in_the_run_log(tmp_path):
+    logs = tmp_path / "outputs"
+    command = [sys.executable, str(ROOT / "train.py"), "model=dis", f"data.root={tmp_path / 'no_such_data'}",
+               f"paths.log_dir={logs}"]
+    done = subprocess.run(command, env={**os.environ, "USFLOW_ROOT": str(ROOT)}, capture_output=True, text=True, timeout=300)
+    printed = done.stdout + done.stderr
+    assert done.returncode == 1 and "Traceback" not in printed
+    (line,) = [text for text in printed.splitlines() if "ERROR" in text]
+    assert "no_such_data" in line
+    (log,) = logs.glob("train/runs/*/train.log")
+    assert "no_such_data" in log.read_text()

@@ -30,12 +30,15 @@ def train(cfg: DictConfig) -> dict[str, float]:
     trainer = build_trainer(cfg)
     out_dir.mkdir(parents=True, exist_ok=True)
     _save_config(cfg, out_dir / "config.yaml")
+    trainable = any(p.requires_grad for p in task.parameters())
     steps = f"{trainer.max_steps} steps" if trainer.max_steps > 0 else f"{trainer.max_epochs} epochs"
-    print(f"{task.name}: {steps}{f', resumed from {checkpoint}' if checkpoint else ''}; outputs in {out_dir}")
+    plan = (f"training for {steps}" if trainable and cfg.get("train") else "no training") + \
+        (f", resumed from {checkpoint}" if checkpoint else "")
+    print(f"{task.name}: {plan}; outputs in {out_dir}")
 
     trained = False
     if cfg.get("train"):
-        if any(p.requires_grad for p in task.parameters()):
+        if trainable:
             trainer.fit(task, datamodule=datamodule, ckpt_path=checkpoint)
             trained = True
         else:
