@@ -7,11 +7,14 @@ defaults:
   - controller: slerp_ff_fixed
   - surface: saddle
   - trajectory: manual
+  - paths: default   # outputs/scan/runs/<time>/ in the repository, wherever scan.py is run from
+  - hydra: default
   - _self_
 
+task_name: scan
 seed: 0
-root_dir: ${oc.env:USFLOW_ROOT,.}
-output_dir: ${hydra:runtime.output_dir}
+root_dir: ${paths.root_dir}
+output_dir: ${paths.output_dir}
 
 duration_s: 10.0            # simulated time of one scan
 hold_s: 1.0                 # the reference waits at P_0 while contact is made; statistics start after it
@@ -84,13 +87,6 @@ bounds:                     # null skips them
     press_depth_m: 0.004    # 8 N / 2000 N/m: the nominal depth, applied blindly
 
 hydra:
-  run:
-    dir: outputs/scan/${now:%Y-%m-%d_%H-%M-%S}
-  sweep:
-    dir: outputs/scan_multirun/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.num}
-  job:
-    chdir: false
   callbacks:
     scan_summary:
       _target_: usflow.robot.summary.ScanSummary

@@ -22,3 +22,4 @@ recipe: auto       # auto: model=uraft without an experiment runs configs/recipe
                    # fine-tuning); a name: configs/recipes/<name>.yaml; a path to a .yaml recipe; null: this one job
 seed: 12345
 optimized_metric: val/ssim   # returned to Hydra sweepers
+optimized_mode: max          # which end of optimized_metric is best (checkpoints, sweep summaries)

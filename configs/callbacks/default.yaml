@@ -5,7 +5,7 @@ model_checkpoint:
   dirpath: ${paths.output_dir}/checkpoints
   filename: best
   monitor: ${optimized_metric}
-  mode: max
+  mode: ${optimized_mode}
   save_last: false
   enable_version_counter: false
 latest_checkpoint:   # checkpoints/last.ckpt: after every validation, every few minutes, at the end, on Ctrl-C / SIGTERM

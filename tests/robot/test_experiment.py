@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
 from hydra.utils import instantiate
 from omegaconf import open_dict
 
@@ -73,3 +74,13 @@ def test_multirun_summary_gathers_jobs(tmp_path):
     assert (tmp_path / "summary.md").is_file() and (tmp_path / "force_boxplots_flat_manual.png").is_file()
     with pytest.raises(ValueError, match="holds no"):
         write_summary(tmp_path / "empty")
+
+
+def test_scan_writes_into_the_repository_from_any_working_folder(monkeypatch, tmp_path):
+    monkeypatch.setenv("USFLOW_ROOT", str(ROOT))
+    monkeypatch.chdir(tmp_path)
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(ROOT / "configs"), version_base="1.3"):
+        cfg = compose(config_name="scan", return_hydra_config=True)
+    assert Path(cfg.hydra.run.dir).parent == ROOT / "outputs" / "scan" / "runs"
+    assert Path(cfg.hydra.sweep.dir).parent == ROOT / "outputs" / "scan" / "multiruns"
