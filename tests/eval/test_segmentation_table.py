@@ -215,7 +215,7 @@ def test_eval_task_segmentation_writes_the_tables_and_figures(tmp_path, monkeypa
     assert not np.array_equal(shown["predictions"]["d2"], shown["predictions"]["d2_d10_kvar"])  # two networks
 
     first = (out / "table51.md").read_text()
-    with pytest.raises(FileExistsError, match=r"table51.csv: exists; results are never written over"):
+    with pytest.raises(FileExistsError, match=r"paths.output_dir=.*out: holds another run's outputs \(table51.md\)"):
         evaluate(cfg)  # into the same folder: refused, the first results kept
     assert (out / "table51.md").read_text() == first
     cfg.paths.output_dir = str(tmp_path / "again")
@@ -226,5 +226,6 @@ def test_eval_task_segmentation_writes_the_tables_and_figures(tmp_path, monkeypa
     assert not (again / "fig58_prediction.png").exists() and (again / "table51.md").is_file()
     assert "d2, d2_d10_kvar at seed 1" in caplog.text and "fig58_prediction.png skipped" in caplog.text
     cfg.segmentation.runs = None
+    cfg.paths.output_dir = str(tmp_path / "third")
     with pytest.raises(ValueError, match="segmentation.runs: expected the folder"):
         evaluate(cfg)

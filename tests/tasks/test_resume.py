@@ -123,7 +123,7 @@ def test_a_new_run_never_writes_into_another_runs_folder(tmp_path):
     (run / "checkpoints").mkdir(parents=True)
     require_unused(run, None)  # an empty start: nothing to lose
     (run / "checkpoints" / "last.ckpt").write_bytes(b"x")
-    with pytest.raises(FileExistsError, match=r"paths.output_dir=.*run: holds another run \(checkpoints/last.ckpt\)"):
+    with pytest.raises(FileExistsError, match=r"paths.output_dir=.*run: holds another run's outputs \(checkpoints/last.ckpt\)"):
         require_unused(run, None)
     require_unused(run, resume_checkpoint("last", run))  # its own checkpoint: resumed in place
     (run / "results.md").write_text("done")

@@ -33,8 +33,9 @@ def _not_a_tip(record: logging.LogRecord) -> bool:
 
 
 def route_library_logs() -> None:
-    """Lightning's log lines through Hydra's handlers only, its tips dropped, and its warning about torch's pytree
-    API (an internal deprecation users cannot act on) silenced."""
+    """Lightning's log lines through Hydra's handlers only, its tips dropped, and two of its warnings silenced: torch's
+    pytree API (an internal deprecation users cannot act on) and "checkpoint directory exists" (a new run never
+    writes into another run's folder, usflow.cli.run_folders, so it only fires when a run resumes in its own)."""
     for name in LIBRARY_LOGGERS:
         logger = logging.getLogger(name)
         logger.handlers.clear()

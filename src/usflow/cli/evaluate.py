@@ -11,6 +11,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig
 
 from usflow.cli.common import build_trainer, log
+from usflow.cli.run_folders import require_unused
 from usflow.data.generate import recorded_simulator_version
 from usflow.eval.metrics import registration_metrics
 from usflow.eval.statistics import merge_seeds
@@ -38,6 +39,7 @@ def evaluate(cfg: DictConfig) -> list[dict]:
     a dataset's clips (:mod:`usflow.cli.unlabeled`)."""
     if cfg.task not in TASKS:
         raise ValueError(f"task={cfg.task!r}: expected one of {', '.join(TASKS)}")
+    require_unused(cfg.paths.output_dir, None)  # before any work: an earlier run's tables are never written over
     L.seed_everything(cfg.seed, workers=True)
     if cfg.task in OTHER_TASKS:
         module, function = OTHER_TASKS[cfg.task]

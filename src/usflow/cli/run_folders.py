@@ -16,7 +16,7 @@ from omegaconf import OmegaConf
 __all__ = ["LAST", "run_dir", "hydra_subdir", "run_folder_of", "newest_resumable_run", "resume_checkpoint", "require_unused"]
 
 LAST = "last"
-RUN_RESULTS = ("checkpoints/*.ckpt", "results.md", "results.csv")  # what marks a folder as holding a run
+RUN_RESULTS = ("checkpoints/*.ckpt", "*.md", "*.csv")  # what marks a folder as holding a run (tables: *.md, *.csv)
 
 
 def run_folder_of(checkpoint: str | Path) -> Path | None:
@@ -80,8 +80,8 @@ def require_unused(out_dir: str | Path, checkpoint: Path | None) -> None:
             raise FileExistsError(f"ckpt_path={checkpoint}: the run in {out_dir} has finished ({held[0].name} exists); "
                                   "to train on from it, start a new run from its weights")
     elif held:
-        raise FileExistsError(f"paths.output_dir={out_dir}: holds another run ({held[0].relative_to(out_dir)}); "
-                              "choose a new folder, or resume that run with ckpt_path=last")
+        raise FileExistsError(f"paths.output_dir={out_dir}: holds another run's outputs ({held[0].relative_to(out_dir)}); "
+                              "choose a new folder (a training run: or resume it with ckpt_path=last)")
 
 
 OmegaConf.register_new_resolver("usflow.run_dir", run_dir, replace=True)
