@@ -119,7 +119,9 @@ def _register(
 
 
 def registrar_for(method: str, checkpoint: str | None = None, num_iters: int | None = None) -> Registrar:
-    """The registrar that :func:`register` runs for ``method`` (arguments as there), built once per call."""
+    """The registrar that :func:`register` runs for ``method`` (arguments as there). A network is built once per
+    (method, checkpoint file version, ``num_iters``) and reused by later calls (building one costs about 50 ms); it is
+    in eval mode and shared, so treat it as read-only."""
     if method in CLASSICAL:
         if checkpoint is not None:
             raise ValueError(f"checkpoint: method={method!r} has no weights; a checkpoint is for 'uraft' or 'pipeline'")
@@ -134,7 +136,14 @@ def registrar_for(method: str, checkpoint: str | None = None, num_iters: int | N
     if method in NETWORKS and target != class_target(NETWORKS[method]):  # checked before anything is built
         raise ValueError(f"checkpoint={checkpoint}: holds a {target.rpartition('.')[2]}, not the {NETWORKS[method].__name__} "
                          f"network alone of method={method!r}; use method='pipeline' for it")
-    return load_registrar(checkpoint, num_iters=num_iters)
+    path = Path(checkpoint).resolve()
+    return _built_registrar(path, path.stat().st_mtime_ns, num_iters)
+
+
+@lru_cache(maxsize=4)
+def _built_registrar(path: Path, mtime_ns: int, num_iters: int | None) -> Registrar:
+    """:func:`load_registrar`, once per file version and iteration count."""
+    return load_registrar(path, num_iters=num_iters)
 
 
 def read_checkpoint(checkpoint: str | Path) -> dict:

@@ -35,19 +35,31 @@ class RAFTRegistrar(Registrar):
 
     ``pretrained``: a local torchvision RAFT state dict, or a usflow checkpoint or weights file whose network
     is (or whose pipeline ends in) a RAFT of this variant (:func:`load_raft_weights`); never a download.
-    ``num_iters``: update iterations; ``min_size``: inputs are padded to at least this many px per side.
+    ``num_iters``: update iterations (at most); ``min_size``: inputs are padded to at least this many px per side.
+    ``stop_below_px``: adaptive iterations: stop once an update moves every pair of the batch by less than this
+    many px on average (full resolution); ``None`` runs all ``num_iters``. Online tracking from a warm start
+    converges in a few updates.
+
+    Under autocast (bf16 / fp16), the correlation volume, its lookups and the coordinates stay in float32: RAFT's
+    correlation dot products and coordinate sums lose sub-pixel precision in half precision.
     """
 
-    def __init__(self, *, variant: str = "raft_small", pretrained: str | None = None, num_iters: int = 12, min_size: int = 128):
+    def __init__(self, *, variant: str = "raft_small", pretrained: str | None = None, num_iters: int = 12, min_size: int = 128,
+                 stop_below_px: float | None = None):
         super().__init__()
         if variant not in VARIANTS:
             raise ValueError(f"variant: expected one of {', '.join(VARIANTS)}, got {variant!r}")
         if num_iters < 1:
             raise ValueError(f"num_iters: expected >= 1, got {num_iters}")
+        if stop_below_px is not None and not stop_below_px > 0:
+            raise ValueError(f"stop_below_px: expected a positive number of px or null, got {stop_below_px}")
         self.variant = variant
         self.num_iters = num_iters
         self.min_size = min_size
+        self.stop_below_px = stop_below_px
         self.config = {"variant": variant, "num_iters": num_iters, "min_size": min_size}  # rebuilds it (no weights path)
+        if stop_below_px is not None:
+            self.config["stop_below_px"] = stop_below_px
         self.raft = VARIANTS[variant](weights=None, progress=False)
         # Near-black ultrasound regions (lumens, shadows, masked images) drive activations subnormal,
         # which makes RAFT ~50x slower on CPUs; flushing them to zero changes no result that matters.
@@ -55,12 +67,19 @@ class RAFTRegistrar(Registrar):
         if pretrained:
             load_raft_weights(self.raft, pretrained, variant)
 
-    def with_iterations(self, num_iters: int) -> "RAFTRegistrar":
-        """The same network (weights shared, not copied) running ``num_iters`` update iterations."""
+    def with_iterations(self, num_iters: int, stop_below_px: float | None = None) -> "RAFTRegistrar":
+        """The same network (weights shared, not copied) running ``num_iters`` update iterations (adaptive with
+        ``stop_below_px``, as in the constructor)."""
         if num_iters < 1:
             raise ValueError(f"num_iters: expected >= 1, got {num_iters}")
+        if stop_below_px is not None and not stop_below_px > 0:
+            raise ValueError(f"stop_below_px: expected a positive number of px or null, got {stop_below_px}")
         other = copy.copy(self)
-        other.num_iters, other.config = num_iters, {**self.config, "num_iters": num_iters}
+        other.num_iters, other.stop_below_px = num_iters, stop_below_px
+        other.config = {**self.config, "num_iters": num_iters}
+        other.config.pop("stop_below_px", None)
+        if stop_below_px is not None:
+            other.config["stop_below_px"] = stop_below_px
         return other
 
     def forward(self, deformed: torch.Tensor, reference: torch.Tensor, flow_init: torch.Tensor | None = None) -> torch.Tensor:
@@ -77,8 +96,8 @@ class RAFTRegistrar(Registrar):
         deformed_features: torch.Tensor | None = None,
         reference_features: torch.Tensor | None = None,
     ) -> list[torch.Tensor]:
-        """Flows ``(B, 2, H, W)`` after each of ``num_iters`` updates, from ``flow_init`` ``(B, 2, H, W)`` if
-        given, else from zero. ``deformed_features`` / ``reference_features``: :meth:`encode` of that image (a
+        """Flows ``(B, 2, H, W)`` after each of ``num_iters`` updates (fewer when :attr:`stop_below_px` stops them),
+        from ``flow_init`` ``(B, 2, H, W)`` if given, else from zero. ``deformed_features`` / ``reference_features``: :meth:`encode` of that image (a
         video's fixed frame is encoded once); ``None`` encodes it here."""
         check_pair_batch(deformed, reference)
         check_flow_init(flow_init, deformed)
@@ -118,7 +137,8 @@ class RAFTRegistrar(Registrar):
         """
         raft = self.raft
         b, _, h, w = image1.shape
-        raft.corr_block.build_pyramid(fmap1, fmap2)
+        with _full_precision(fmap1.device):
+            raft.corr_block.build_pyramid(fmap1.float(), fmap2.float())
         context_out = raft.context_encoder(image1)
         hidden_size = raft.update_block.hidden_state_size
         hidden_state, context = torch.split(context_out, [hidden_size, context_out.shape[1] - hidden_size], dim=1)
@@ -131,12 +151,15 @@ class RAFTRegistrar(Registrar):
         flows = []
         for _ in range(num_iters):
             coords1 = coords1.detach()  # as in RAFT: no gradient through the coordinate branch
-            corr = raft.corr_block.index_pyramid(centroids_coords=coords1)
+            with _full_precision(coords1.device):
+                corr = raft.corr_block.index_pyramid(centroids_coords=coords1)
             hidden_state, delta = raft.update_block(hidden_state, context, corr, coords1 - coords0)
-            coords1 = coords1 + delta
+            coords1 = coords1 + delta.float()
             up_mask = None if raft.mask_predictor is None else raft.mask_predictor(hidden_state)
-            change = upsample_flow(flow=coords1 - coords_start, up_mask=up_mask)
+            change = upsample_flow(flow=coords1 - coords_start, up_mask=None if up_mask is None else up_mask.float())
             flows.append(change if flow_init is None else flow_init + change)
+            if self.stop_below_px is not None and bool((8.0 * delta.float().norm(dim=1).mean(dim=(1, 2)) < self.stop_below_px).all()):
+                break  # every pair's mean update (1/8-resolution px × 8) is below the tolerance
         return flows
 
 
@@ -171,6 +194,11 @@ def load_raft_weights(raft: torch.nn.Module, path: str | Path, variant: str) -> 
         raise ValueError(f"model.net.pretrained={path}: expected {expected} ('net.raft.' weights), "
                          f"got {describe_torch_file(contents)} without them")
     load_state_dict_exactly(raft, state, argument="model.net.pretrained", path=path, expected=variant)
+
+
+def _full_precision(device: torch.device):
+    """No autocast inside: the block runs in float32 whatever the caller's autocast."""
+    return torch.autocast(device_type=device.type, enabled=False)
 
 
 def _padding(h: int, w: int, min_size: int) -> tuple[int, int, int, int]:
