@@ -80,9 +80,10 @@ def test_each_process_takes_its_share_of_an_epoch_of_equal_length(monkeypatch):
     shares = []
     for rank in (0, 1, 2):
         monkeypatch.setattr(sampling, "_world", lambda rank=rank: (rank, 3))
-        order = SeededOrder(10, shuffle=True, seed=1)
+        order = SeededOrder(10, shuffle=True, seed=1, shard=True)
         shares.append([index for index, _ in order])
         assert len(order) == 4
+        assert len(SeededOrder(10, shuffle=False, seed=1)) == 10  # validation: every process sees every item
     assert all(len(s) == 4 for s in shares) and set(sum(shares, [])) == set(range(10))
 
 

@@ -28,13 +28,15 @@ def train(cfg: DictConfig) -> dict[str, float]:
     if checkpoint is not None:
         check_training_checkpoint(checkpoint, task, argument="ckpt_path")
     trainer = build_trainer(cfg)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    _save_config(cfg, out_dir / "config.yaml")
+    lead = trainer.is_global_zero  # one process of a data-parallel run writes the files and speaks
     trainable = any(p.requires_grad for p in task.parameters())
-    steps = f"{trainer.max_steps} steps" if trainer.max_steps > 0 else f"{trainer.max_epochs} epochs"
-    plan = (f"training for {steps}" if trainable and cfg.get("train") else "no training") + \
-        (f", resumed from {checkpoint}" if checkpoint else "")
-    print(f"{task.name}: {plan}; outputs in {out_dir}")
+    if lead:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        _save_config(cfg, out_dir / "config.yaml")
+        steps = f"{trainer.max_steps} steps" if trainer.max_steps > 0 else f"{trainer.max_epochs} epochs"
+        plan = (f"training for {steps}" if trainable and cfg.get("train") else "no training") + \
+            (f", resumed from {checkpoint}" if checkpoint else "")
+        print(f"{task.name}: {plan}; outputs in {out_dir}")
 
     trained = False
     if cfg.get("train"):
@@ -50,11 +52,13 @@ def train(cfg: DictConfig) -> dict[str, float]:
         best = getattr(trainer.checkpoint_callback, "best_model_path", "") if trained else ""
         trainer.test(task, datamodule=datamodule, ckpt_path=best or None, verbose=False)
         metrics.update({k: float(v) for k, v in trainer.callback_metrics.items()})
-        md, csv = write_tables(summarise(task.name, task.test_results), out_dir, "results",
-                               columns=getattr(task, "table_columns", REGISTRATION_COLUMNS))
-        log.info("results table: %s (and %s)", md, csv.name)
-        print(md.read_text())
-    print(f"outputs written to: {out_dir}")
+        if lead:
+            md, csv = write_tables(summarise(task.name, task.test_results), out_dir, "results",
+                                   columns=getattr(task, "table_columns", REGISTRATION_COLUMNS))
+            log.info("results table: %s (and %s)", md, csv.name)
+            print(md.read_text())
+    if lead:
+        print(f"outputs written to: {out_dir}")
     return metrics
 
 

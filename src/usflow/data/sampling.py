@@ -24,13 +24,14 @@ class SeededOrder(Sampler):
     seed its item is loaded under: yields ``(index, item_seed)``. ``skip``: positions of the current epoch already
     consumed (a resumed run), reset when the epoch changes.
 
-    Under ``torch.distributed`` each process takes every ``world_size``-th position from its rank on (the order
-    padded by its first items to a multiple of ``world_size``, as ``DistributedSampler`` does), so the trainer
-    must not add a sampler of its own (``use_distributed_sampler: false``).
+    ``shard`` (training): under ``torch.distributed`` each process takes every ``world_size``-th position from
+    its rank on (the order padded by its first items to a multiple of ``world_size``, as ``DistributedSampler``
+    does), so the trainer must not add a sampler of its own (``use_distributed_sampler: false``). Without it every
+    process sees every item (validation and test: each process computes the whole table).
     """
 
-    def __init__(self, n: int, *, shuffle: bool, seed: int):
-        self.n, self.shuffle, self.seed = n, shuffle, int(seed)
+    def __init__(self, n: int, *, shuffle: bool, seed: int, shard: bool = False):
+        self.n, self.shuffle, self.seed, self.shard = n, shuffle, int(seed), shard
         self.epoch = 0
         self.skip = 0
 
@@ -40,15 +41,18 @@ class SeededOrder(Sampler):
             self.epoch, self.skip = epoch, 0
 
     def __len__(self) -> int:
-        return -(-self.n // _world()[1])
+        return -(-self.n // self._world()[1])
 
     def __iter__(self) -> Iterator[tuple[int, int]]:
-        rank, world = _world()
+        rank, world = self._world()
         order = (torch.randperm(self.n, generator=torch.Generator().manual_seed(self._seed(self.epoch)))
                  if self.shuffle else torch.arange(self.n))
         order = order.repeat(-(-len(self) * world // self.n))[: len(self) * world]
         for position in range(rank + self.skip * world, len(order), world):
             yield int(order[position]), self._seed(self.epoch, position)
+
+    def _world(self) -> tuple[int, int]:
+        return _world() if self.shard else (0, 1)
 
     def _seed(self, *key: int) -> int:
         return int(np.random.SeedSequence([self.seed, *key]).generate_state(1, dtype=np.uint64)[0] >> 1)
@@ -82,12 +86,14 @@ class ResumableDataLoader(DataLoader):
     """A :class:`~torch.utils.data.DataLoader` over ``dataset`` in :class:`SeededOrder`, whose position in the
     epoch is saved and restored with a Lightning checkpoint.
 
-    ``seed``: the training seed (default: torch's initial seed, which ``seed_everything`` set). Other keyword
-    arguments go to ``DataLoader`` (``batch_size``, ``num_workers``, ...), not ``shuffle`` or ``sampler``.
+    ``seed``: the training seed (default: torch's initial seed, which ``seed_everything`` set). ``shuffle``: a new
+    seeded order every epoch, and under ``torch.distributed`` one share of it per process (:class:`SeededOrder`'s
+    ``shard``). Other keyword arguments go to ``DataLoader`` (``batch_size``, ``num_workers``, ...), not ``sampler``.
     """
 
     def __init__(self, dataset: Dataset, *, shuffle: bool = False, seed: int | None = None, **kwargs):
-        order = SeededOrder(len(dataset), shuffle=shuffle, seed=torch.initial_seed() if seed is None else seed)
+        order = SeededOrder(len(dataset), shuffle=shuffle, seed=torch.initial_seed() if seed is None else seed,
+                            shard=shuffle)
         # its own generator: creating an iterator draws a worker base seed, which would consume the global one
         super().__init__(SeededItems(dataset), sampler=order, generator=torch.Generator().manual_seed(order.seed), **kwargs)
         self.order = order
