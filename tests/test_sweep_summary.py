@@ -7,6 +7,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+import yaml
+
 from usflow.cli.sweep_summary import summary_table
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -35,3 +38,20 @@ def test_the_farneback_grid_sweep_writes_its_summary_and_prints_the_best(tiny_da
     values = [float(r.split("|")[2]) for r in rows]
     assert values == sorted(values, reverse=True) and len(set(values)) > 1  # every setting changes the result
     assert "sweep: best val/ssim" in done.stdout + done.stderr
+
+
+def test_the_optuna_search_optimises_the_validation_score_train_returns(tiny_dataset, tmp_path):
+    logs = tmp_path / "outputs"
+    command = [sys.executable, str(ROOT / "train.py"), "-m", "experiment=uraft_phantom", "hparams_search=uraft_optuna",
+               "hydra.sweeper.n_trials=2", f"data.root={tiny_dataset}", f"paths.log_dir={logs}", "logger=csv",
+               "trainer.max_steps=2", "trainer.val_check_interval=2", "model.net.num_iters=2", "data.train_crop=48",
+               "data.batch_size=2"]
+    done = subprocess.run(command, env={**os.environ, "USFLOW_ROOT": str(ROOT), "OMP_NUM_THREADS": "1"},
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    (sweep,) = logs.glob("uraft_phantom/multiruns/*")
+    optuna = yaml.safe_load((sweep / "optimization_results.yaml").read_text())
+    assert set(optuna["best_params"]) == {"model.scheduler.max_lr", "loss.beta"}
+    rows = (sweep / "sweep_summary.md").read_text().splitlines()[2:]
+    assert len(rows) == 2 and all("loss.beta=" in r for r in rows)
+    assert float(rows[0].split("|")[2]) == pytest.approx(optuna["best_value"], abs=1e-3)  # the same best trial
