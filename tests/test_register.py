@@ -142,7 +142,7 @@ def test_uraft_is_the_network_alone(pair, tmp_path, monkeypatch):
         register(ref, deformed, method="pipeline", checkpoint=chain)  # the patch does catch a DIS stage
     with pytest.raises(ValueError, match="holds a Pipeline, not the RAFTRegistrar network alone of method=.uraft.; use method=.pipeline."):
         register(ref, deformed, method="uraft", checkpoint=chain)
-    with pytest.raises(ValueError, match="num_iters: applies to method='uraft'"):
+    with pytest.raises(ValueError, match="num_iters, stop_below_px: apply to method='uraft'"):
         register(ref, deformed, method="pipeline", checkpoint=chain, num_iters=4)
 
 

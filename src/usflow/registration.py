@@ -34,6 +34,7 @@ def register(
     checkpoint: str | None = None,
     num_iters: int | None = None,
     flow_init: np.ndarray | None = None,
+    stop_below_px: float | None = None,
 ) -> np.ndarray:
     """Flow ``(H, W, 2)`` float32 with ``deformed(x) ≈ reference(x + flow(x))``.
 
@@ -45,8 +46,10 @@ def register(
     from its ``checkpoint`` (e.g. a network followed by classical steps), reported under its own name;
     "flownet" — the unsupervised FlowNet baseline alone (its ``checkpoint``, ``model=flownet``);
     "farneback", "dis", "demons", "identity". ``num_iters``: RAFT update iterations of a "uraft" network
-    (``None``: as trained); ``flow_init`` (a warm start, ``(H, W, 2)``, e.g. the previous frame's flow)
-    applies to every method but "identity".
+    (``None``: as trained), and with ``stop_below_px`` adaptive: at most ``num_iters``, stopping once an update
+    moves the flow by less than that many px on average (video tracking from a warm start needs few);
+    ``flow_init`` (a warm start, ``(H, W, 2)``, e.g. the previous frame's flow) applies to every method but
+    "identity".
     """
     return _register(
         as_unit_float(reference, "reference", batch=False)[None],
@@ -56,6 +59,7 @@ def register(
         checkpoint=checkpoint,
         num_iters=num_iters,
         flow_init=None if flow_init is None else np.asarray(flow_init)[None],
+        stop_below_px=stop_below_px,
     )[0]
 
 
@@ -67,11 +71,12 @@ def register_batch(
     num_iters: int | None = None,
     flow_init: np.ndarray | None = None,
     batch_size: int = 8,
+    stop_below_px: float | None = None,
 ) -> np.ndarray:
     """Many pairs at once: ``(N, H, W)`` arrays → ``(N, H, W, 2)`` flows (``flow_init`` ``(N, H, W, 2)``)."""
     return _register(as_unit_float(references, "references"), as_unit_float(deformeds, "deformeds"),
                      batch=True, method=method, checkpoint=checkpoint, num_iters=num_iters,
-                     flow_init=flow_init, batch_size=batch_size)
+                     flow_init=flow_init, batch_size=batch_size, stop_below_px=stop_below_px)
 
 
 def _register(
@@ -84,6 +89,7 @@ def _register(
     num_iters: int | None,
     flow_init: np.ndarray | None,
     batch_size: int = 8,
+    stop_below_px: float | None = None,
 ) -> np.ndarray:
     """:func:`register_batch` of images already through :func:`as_unit_float` (float32 ``(N, H, W)``); ``batch``:
     whether they came from :func:`register_batch` (errors name its arguments) or are one pair of :func:`register`."""
@@ -106,7 +112,7 @@ def _register(
                              "or infinite value(s)")
         if method == "identity":
             raise ValueError("flow_init: method='identity' takes no warm start")
-    net = registrar_for(method, checkpoint, num_iters)
+    net = registrar_for(method, checkpoint, num_iters, stop_below_px)
     out = []
     with torch.no_grad():
         for start in range(0, len(ref), batch_size):
@@ -118,32 +124,34 @@ def _register(
     return np.concatenate(out).astype(np.float32)
 
 
-def registrar_for(method: str, checkpoint: str | None = None, num_iters: int | None = None) -> Registrar:
+def registrar_for(method: str, checkpoint: str | None = None, num_iters: int | None = None,
+                  stop_below_px: float | None = None) -> Registrar:
     """The registrar that :func:`register` runs for ``method`` (arguments as there). A network is built once per
-    (method, checkpoint file version, ``num_iters``) and reused by later calls (building one costs about 50 ms); it is
-    in eval mode and shared, so treat it as read-only."""
+    (checkpoint file version, ``num_iters``, ``stop_below_px``) and reused by later calls (building one costs about
+    50 ms); it is in eval mode and shared, so treat it as read-only."""
+    if method not in METHODS:
+        raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+    if method != "uraft" and (num_iters is not None or stop_below_px is not None):
+        raise ValueError(f"num_iters, stop_below_px: apply to method='uraft'; {method!r} runs as it is")
     if method in CLASSICAL:
         if checkpoint is not None:
             raise ValueError(f"checkpoint: method={method!r} has no weights; a checkpoint is for 'uraft' or 'pipeline'")
         return CLASSICAL[method]()
-    if method not in METHODS:
-        raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
     if checkpoint is None:
         raise ValueError(f"checkpoint: method={method!r} needs a trained checkpoint or weights file (e.g. weights/uraft.pt)")
-    if method != "uraft" and num_iters is not None:
-        raise ValueError(f"num_iters: applies to method='uraft'; {method!r} runs as recorded")
     target = str(read_checkpoint(checkpoint)["registrar"].get("target"))
     if method in NETWORKS and target != class_target(NETWORKS[method]):  # checked before anything is built
         raise ValueError(f"checkpoint={checkpoint}: holds a {target.rpartition('.')[2]}, not the {NETWORKS[method].__name__} "
                          f"network alone of method={method!r}; use method='pipeline' for it")
     path = Path(checkpoint).resolve()
-    return _built_registrar(path, path.stat().st_mtime_ns, num_iters)
+    return _built_registrar(path, path.stat().st_mtime_ns, num_iters, stop_below_px)
 
 
-@lru_cache(maxsize=4)
-def _built_registrar(path: Path, mtime_ns: int, num_iters: int | None) -> Registrar:
-    """:func:`load_registrar`, once per file version and iteration count."""
-    return load_registrar(path, num_iters=num_iters)
+@lru_cache(maxsize=8)
+def _built_registrar(path: Path, mtime_ns: int, num_iters: int | None, stop_below_px: float | None) -> Registrar:
+    """:func:`load_registrar`, once per file version and iteration setting."""
+    net = load_registrar(path, num_iters=num_iters)
+    return net if stop_below_px is None else net.with_iterations(net.num_iters, stop_below_px)
 
 
 def read_checkpoint(checkpoint: str | Path) -> dict:

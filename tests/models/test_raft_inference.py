@@ -57,3 +57,19 @@ def test_register_builds_a_network_once_per_file_version(tmp_path):
     stat = weights.stat()
     os.utime(weights, ns=(stat.st_atime_ns, stat.st_mtime_ns + 1_000_000))  # the file retrained: read again
     assert registrar_for("uraft", str(weights)) is not first
+
+
+def test_register_stops_adaptively_within_its_iteration_count(tmp_path):
+    import numpy as np
+
+    import usflow
+
+    deformed, reference = (t[0, 0].numpy() for t in _pair(size=96, seed=1))
+    full = usflow.register(reference, deformed, method="uraft", checkpoint=str(WEIGHTS), num_iters=8)
+    early = usflow.register(reference, deformed, method="uraft", checkpoint=str(WEIGHTS), num_iters=8, stop_below_px=1e6)
+    one = usflow.register(reference, deformed, method="uraft", checkpoint=str(WEIGHTS), num_iters=1)
+    np.testing.assert_array_equal(early, one)  # stopped after the first update
+    assert not np.array_equal(full, one)
+    assert registrar_for("uraft", str(WEIGHTS), 8, 1e6).stop_below_px == 1e6
+    with pytest.raises(ValueError, match="num_iters, stop_below_px: apply to method='uraft'"):
+        usflow.register(reference, deformed, method="dis", stop_below_px=0.1)
