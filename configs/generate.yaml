@@ -19,5 +19,6 @@ image_size: 256
 seed: 0             # data seed: sequence i is simulator seed seed * 100003 + i
 splits: {train: 0.7, val: 0.3}
 n_locations: 24     # fresh_test=true: how many reserved locations
+workers: 1          # processes simulating locations side by side (the files are the same for any number)
 source: null        # dataset=synthetic_*: the source dataset (null: the phantom default of data seed 0, simulated if absent)
 checkpoint: null    # dataset=synthetic_kvar: the trained Phy-UGen

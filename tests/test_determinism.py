@@ -35,6 +35,7 @@ def test_the_same_data_seed_writes_a_byte_identical_dataset(kind, tmp_path):
     first = dataset("a", "seed=4")
     assert dataset("b", "seed=4") == first
     assert dataset("c", "seed=5") != first
+    assert dataset("d", "seed=4", "workers=2") == first  # worker processes change nothing in the files
 
 
 def test_the_same_training_seed_gives_identical_cpu_metrics_and_another_seed_does_not(tiny_dataset, tmp_path):

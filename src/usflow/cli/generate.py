@@ -25,6 +25,7 @@ def generate(cfg: DictConfig):
             n_locations=cfg.n_locations,
             image_size=cfg.image_size,
             sequence_kwargs=OmegaConf.to_container(cfg.dataset.sequence_kwargs),
+            workers=cfg.workers,
         )
     else:
         out = generate_dataset(
@@ -35,6 +36,7 @@ def generate(cfg: DictConfig):
             seed=cfg.seed,
             splits=OmegaConf.to_container(cfg.splits),
             sequence_kwargs=OmegaConf.to_container(cfg.dataset.sequence_kwargs),
+            workers=cfg.workers,
         )
     print(f"dataset written to: {out}")
     return out

@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from numbers import Integral
 from pathlib import Path
 
@@ -104,6 +105,7 @@ def generate_dataset(
     sequence_kwargs: dict | None = None,
     reuse: bool = False,
     progress: bool = True,
+    workers: int = 1,
 ) -> Path:
     """Simulate ``n_sequences`` locations of data seed ``seed`` and write them under ``out_dir``.
 
@@ -113,7 +115,8 @@ def generate_dataset(
     test set, :func:`generate_fresh_test_set`; a ``"test"`` fraction adds one of this seed's locations).
     ``out_dir`` must not exist or be empty: nothing is overwritten. With ``reuse``, a dataset already in
     ``out_dir`` is returned if its dataset.json records this very dataset (simulator version, kind, seed,
-    splits, sequence kwargs, image size), else refused. Returns ``out_dir``.
+    splits, sequence kwargs, image size), else refused. ``workers``: processes simulating locations side by side
+    (each location depends on its seed alone, so the files are the same for any number). Returns ``out_dir``.
     """
     counts = split_counts(n_sequences, splits or {"train": 0.7, "val": 0.3})
     seeds = sequence_seeds(seed, n_sequences)
@@ -125,7 +128,7 @@ def generate_dataset(
         sequences=[(split, f"{kind}_{i:04d}", s) for i, (split, s) in enumerate(zip(split_of, seeds))],
         record={"seed": seed, "n_sequences": n_sequences, "splits": counts, "seed_range": [seeds.start, seeds.stop]},
     )
-    return _write_or_reuse(Path(out_dir), plan, reuse=reuse, progress=progress)
+    return _write_or_reuse(Path(out_dir), plan, reuse=reuse, progress=progress, workers=workers)
 
 
 def generate_fresh_test_set(
@@ -137,14 +140,15 @@ def generate_fresh_test_set(
     sequence_kwargs: dict | None = None,
     reuse: bool = False,
     progress: bool = True,
+    workers: int = 1,
 ) -> Path:
     """Simulate the fresh test set: ``n_locations`` reserved locations in a single ``test`` split.
 
     Location ``i`` uses simulator seed ``FRESH_TEST_SEED_BASE + i``, a range no train/val dataset can use,
     so the set is the same for every data seed: the benchmark's one test set. It is for reporting only;
     no choice (hyper-parameters, checkpoints, stages) may be made on it: those are made on validation.
-    dataset.json records ``"role": "fresh_test"`` and ``"seed_range"`` ``[start, stop)``. ``out_dir`` and
-    ``reuse`` as in :func:`generate_dataset`. Returns ``out_dir``.
+    dataset.json records ``"role": "fresh_test"`` and ``"seed_range"`` ``[start, stop)``. ``out_dir``, ``reuse``
+    and ``workers`` as in :func:`generate_dataset`. Returns ``out_dir``.
     """
     seeds = fresh_test_seeds(n_locations)
     plan = _Plan(
@@ -155,7 +159,7 @@ def generate_fresh_test_set(
         record={"role": "fresh_test", "n_locations": n_locations, "splits": {"test": n_locations},
                 "seed_range": [seeds.start, seeds.stop]},
     )
-    return _write_or_reuse(Path(out_dir), plan, reuse=reuse, progress=progress)
+    return _write_or_reuse(Path(out_dir), plan, reuse=reuse, progress=progress, workers=workers)
 
 
 def is_simulated(info: DatasetInfo) -> bool:
@@ -180,7 +184,7 @@ def _generator(plan: _Plan, config: PhantomConfig) -> dict:
     }
 
 
-def _write_or_reuse(out_dir: Path, plan: _Plan, *, reuse: bool, progress: bool) -> Path:
+def _write_or_reuse(out_dir: Path, plan: _Plan, *, reuse: bool, progress: bool, workers: int = 1) -> Path:
     if plan.kind not in KINDS:
         raise ValueError(f"kind={plan.kind!r}: expected one of {', '.join(KINDS)}")
     if reuse and (out_dir / "dataset.json").is_file():
@@ -189,7 +193,7 @@ def _write_or_reuse(out_dir: Path, plan: _Plan, *, reuse: bool, progress: bool) 
     require_new_folder(out_dir)  # before the log line below (the write checks again)
     if reuse:
         log.info("no dataset at %s: simulating %d %s locations (first use)", out_dir, len(plan.sequences), plan.kind)
-    return _write(out_dir, plan, progress=progress)
+    return _write(out_dir, plan, progress=progress, workers=workers)
 
 
 def _write_force_sequence(seq_dir: Path, sequence, attributes: dict | None = None) -> None:
@@ -265,15 +269,38 @@ def _check_reusable(root: Path, plan: _Plan) -> None:
             )
 
 
-def _write(out_dir: Path, plan: _Plan, *, progress: bool) -> Path:
+def _write(out_dir: Path, plan: _Plan, *, progress: bool, workers: int = 1) -> Path:
     """Simulate ``plan`` into ``out_dir`` atomically (:func:`~usflow.data.format.new_dataset_folder`: an interrupted
-    run never leaves a half dataset that looks whole)."""
+    run never leaves a half dataset that looks whole), ``workers`` locations at a time."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers: expected a number of processes >= 1, got {workers!r}")
     config = PhantomConfig(image_size=plan.image_size)
     info = DatasetInfo((plan.image_size, plan.image_size), config.pixel_spacing_mm, _generator(plan, config), kind=plan.kind)
     with new_dataset_folder(out_dir) as partial:
         write_dataset_info(partial, info)
-        bar = tqdm(plan.sequences, desc=f"simulating {out_dir.name}", unit="seq", disable=not progress)
-        for split, name, seed in bar:
-            WRITE[plan.kind](partial / split / name, SIMULATE[plan.kind](seed, config, **plan.sequence_kwargs))
+        jobs = [(plan.kind, partial / split / name, seed, config, plan.sequence_kwargs) for split, name, seed in plan.sequences]
+        bar = tqdm(total=len(jobs), desc=f"simulating {out_dir.name}", unit="seq", disable=not progress)
+        if workers == 1:
+            for job in jobs:
+                _simulate_and_write(*job)
+                bar.update()
+        else:
+            with ProcessPoolExecutor(max_workers=workers, initializer=_one_thread) as pool:
+                for done in as_completed([pool.submit(_simulate_and_write, *job) for job in jobs]):
+                    done.result()
+                    bar.update()
+        bar.close()
     log.info("wrote %d %s sequences (%s) to %s", len(plan.sequences), plan.kind, plan.record["splits"], out_dir)
     return out_dir
+
+
+def _simulate_and_write(kind: str, seq_dir: Path, seed: int, config: PhantomConfig, sequence_kwargs: dict) -> None:
+    """One location: simulated from its seed and written to ``seq_dir`` (a worker process's job)."""
+    WRITE[kind](seq_dir, SIMULATE[kind](seed, config, **sequence_kwargs))
+
+
+def _one_thread() -> None:
+    """A worker process computes with one thread: the processes, not their threads, share the cores."""
+    import torch
+
+    torch.set_num_threads(1)
