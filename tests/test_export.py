@@ -1,9 +1,9 @@
 """usflow.export: the shipped U-RAFT as ONNX, run by onnxruntime on the CPU, gives the torch network's flow.
 
-The pair is a real clinical crop (tests/fixtures/real_frames.npz) and the same crop moved by (x −1, y +2) px.
-Measured on it at 128×128 (onnxruntime 1.32, torch 2.14.1, one thread): max |ONNX − torch| 1.9e-5 px and mean
-3.7e-6 px at 1 iteration, 1.8e-5 / 3.5e-6 px at the shipped 6, over the three crops; the tolerances below
-leave a margin of about 30× for other CPUs' kernels.
+The pair is a real clinical crop (ge_lymph of tests/fixtures/real_frames.npz) and the same crop moved by
+(x −1, y +2) px. Measured on it at 128×128 (onnxruntime 1.32, torch 2.14.1, one thread): max |ONNX − torch|
+8.1e-6 px and mean 7.8e-7 px at 1 iteration, 7.9e-6 / 8.0e-7 px at the shipped 6 (at most 1.9e-5 / 3.7e-6 px
+on the other two crops); the tolerances below leave a margin of 50× or more for other CPUs' kernels.
 """
 
 import contextlib
@@ -91,18 +91,26 @@ def test_refuses_an_existing_output_file(tmp_path, capsys):
     assert out.read_bytes() == b"an earlier export" and sorted(p.name for p in tmp_path.iterdir()) == ["uraft.onnx"]
 
 
+def checkpoint_path(name: str, folder: Path) -> Path:
+    """"uraft": the shipped weights; "identity.pt": a registrar that is no RAFT, saved in ``folder``; else a
+    missing file there."""
+    if name == "uraft":
+        return WEIGHTS
+    if name == "identity.pt":
+        return Path(save_registrar(IdentityRegistrar(), folder / name))
+    return folder / name
+
+
 @pytest.mark.parametrize("checkpoint, kwargs, error, message", [
     ("missing.pt", {}, FileNotFoundError, r"^checkpoint=.*missing\.pt: no such file \(expected a usflow registration"),
     ("identity.pt", {}, ValueError, r"^checkpoint=.*identity\.pt: expected a U-RAFT network alone \(RAFTRegistrar\), "
-                                    r"got a IdentityRegistrar$"),
+                                    r"got IdentityRegistrar$"),
     ("uraft", {"height": 8}, ValueError, r"^height: expected at least 16 px, got 8$"),
     ("uraft", {"width": 15}, ValueError, r"^width: expected at least 16 px, got 15$"),
     ("uraft", {"num_iters": 0}, ValueError, r"^num_iters: expected >= 1, got 0$"),
     ("uraft", {"opset": 16}, ValueError, r"^opset: expected >= 18"),
 ], ids=["missing_checkpoint", "not_raft", "height", "width", "num_iters", "opset"])
 def test_bad_arguments_are_one_line_errors(tmp_path, checkpoint, kwargs, error, message):
-    path = {"uraft": WEIGHTS, "identity.pt": save_registrar(IdentityRegistrar(), tmp_path / "identity.pt")}.get(
-        checkpoint, tmp_path / checkpoint)
     with pytest.raises(error, match=message) as raised:
-        export_onnx(path, tmp_path / "out.onnx", **kwargs)
+        export_onnx(checkpoint_path(checkpoint, tmp_path), tmp_path / "out.onnx", **kwargs)
     assert "\n" not in str(raised.value) and not (tmp_path / "out.onnx").exists()

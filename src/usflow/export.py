@@ -58,7 +58,7 @@ def _check_arguments(height: int, width: int, opset: int) -> None:
     if opset < MIN_OPSET:
         raise ValueError(f"opset: expected >= {MIN_OPSET} (the dynamo exporter's lowest; GridSample needs 16), got {opset}")
     if importlib.util.find_spec("onnxscript") is None:
-        raise ImportError("usflow.export needs onnx, onnxscript and onnxruntime: pip install -e '.[export]'")
+        raise ImportError("usflow.export needs onnxscript (torch's ONNX exporter): pip install -e '.[export]'")
 
 
 def _raft_network(checkpoint: str | Path, num_iters: int | None) -> RAFTRegistrar:
@@ -67,7 +67,7 @@ def _raft_network(checkpoint: str | Path, num_iters: int | None) -> RAFTRegistra
     net = load_registrar(checkpoint)
     if not isinstance(net, RAFTRegistrar):
         raise ValueError(f"checkpoint={checkpoint}: expected a U-RAFT network alone (RAFTRegistrar), "
-                         f"got a {type(net).__name__}")
+                         f"got {type(net).__name__}")
     return net.with_iterations(net.num_iters if num_iters is None else num_iters)
 
 
