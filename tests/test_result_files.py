@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -22,7 +24,7 @@ def test_an_interrupted_writer_leaves_nothing_under_the_real_name(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         write_atomic(path, interrupted)
     assert not path.exists() and not partial_path(path).exists()
-    assert partial_path(path).name == "results.partial.md"  # the suffix kept: writers choose a format by it
+    assert partial_path(path).name == f"results.partial-{os.getpid()}.md"  # the suffix kept: writers choose a format by it
 
 
 def test_an_existing_result_is_never_written_over(tmp_path):

@@ -19,6 +19,7 @@ from usflow.baselines.demons import DemonsRegistrar
 from usflow.flow import flow_to_numpy, flow_to_torch
 from usflow.models.flownet import FlowNetRegistrar
 from usflow.models.raft import RAFTRegistrar
+from usflow.result_files import write_atomic
 from usflow.torch_files import describe_torch_file, load_state_dict_exactly, load_torch_file
 
 CLASSICAL = {"farneback": FarnebackRegistrar, "dis": DISRegistrar, "demons": DemonsRegistrar, "identity": IdentityRegistrar}
@@ -176,7 +177,7 @@ def _read_checkpoint(path: Path, mtime_ns: int | None) -> dict:
 def export_weights(checkpoint: str | Path, out_path: str | Path, name: str | None = None) -> Path:
     """Write the network of a training checkpoint alone (no optimiser state): a file
     :func:`register` and :func:`load_registrar` read like the checkpoint, named ``name`` in tables (default: the
-    run's name). Refuses to overwrite."""
+    run's name). Written atomically; refuses to overwrite."""
     out_path = Path(out_path)
     if out_path.exists():
         raise FileExistsError(f"out_path={out_path}: exists; choose a new file name")
@@ -187,9 +188,7 @@ def export_weights(checkpoint: str | Path, out_path: str | Path, name: str | Non
         "hyper_parameters": {"name": name or ckpt.get("hyper_parameters", {}).get("name", out_path.stem)},
         **({"simulator_version": ckpt["simulator_version"]} if "simulator_version" in ckpt else {}),
     }
-    out_path.parent.mkdir(parents=True, exist_ok=True)
-    torch.save(slim, out_path)
-    return out_path
+    return write_atomic(out_path, lambda partial: torch.save(slim, partial))
 
 
 def registrar_record(net: Registrar) -> dict:

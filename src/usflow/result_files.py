@@ -14,10 +14,10 @@ __all__ = ["partial_path", "write_atomic", "write_text_atomic", "write_csv_atomi
 
 
 def partial_path(path: str | Path) -> Path:
-    """Where ``path`` is written before it is renamed into place: ``<stem>.partial<suffix>`` (writers that pick a
-    format by the suffix, OpenCV's and matplotlib's, still find it)."""
+    """Where this process writes ``path`` before renaming it into place: ``<stem>.partial-<pid><suffix>`` (writers
+    that pick a format by the suffix, OpenCV's and matplotlib's, still find it; two processes never share one)."""
     path = Path(path)
-    return path.with_name(f"{path.stem}.partial{path.suffix}")
+    return path.with_name(f"{path.stem}.partial-{os.getpid()}{path.suffix}")
 
 
 def write_atomic(path: str | Path, write: Callable[[Path], object], *, overwrite: bool = False) -> Path:

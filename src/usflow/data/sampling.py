@@ -44,6 +44,8 @@ class SeededOrder(Sampler):
         return -(-self.n // self._world()[1])
 
     def __iter__(self) -> Iterator[tuple[int, int]]:
+        if self.n == 0:
+            return
         rank, world = self._world()
         order = (torch.randperm(self.n, generator=torch.Generator().manual_seed(self._seed(self.epoch)))
                  if self.shuffle else torch.arange(self.n))

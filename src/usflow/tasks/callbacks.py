@@ -40,7 +40,7 @@ class RegistrationFigures(L.Callback):
             tb.experiment.add_figure(f"val/registration_{i}", fig, global_step=trainer.global_step, close=True)
 
     def on_test_batch_end(self, trainer, pl_module, outputs, batch, batch_idx, dataloader_idx=0):
-        if batch_idx != 0:
+        if batch_idx != 0 or not trainer.is_global_zero:  # one process of a data-parallel run writes the figures
             return
         pair_set = pl_module.test_set_name(dataloader_idx)
         out_dir = Path(self.out_dir or Path(trainer.default_root_dir) / "figures")

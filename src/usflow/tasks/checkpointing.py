@@ -13,6 +13,7 @@ import logging
 import os
 import random
 import signal
+import threading
 import time
 from pathlib import Path
 
@@ -186,6 +187,5 @@ def _validation_due(trainer: L.Trainer) -> bool:
 
 
 def _on_main_thread() -> bool:
-    import threading
-
+    """Signal handlers can only be installed from the main thread."""
     return threading.current_thread() is threading.main_thread()
