@@ -378,14 +378,20 @@ def test_weights_of_another_shape_are_one_line(tmp_path):
 # ------------------------------------------------------------------------------------------- Hydra overrides
 
 
-@pytest.mark.parametrize("override, message", [
-    ("nosuchkey=1", "Could not override 'nosuchkey'"),
-    ("model=nosuchmodel", "Could not find 'model/nosuchmodel'"),
-])
-def test_unknown_hydra_option_exits_with_hydras_message(override, message):
+def test_an_unknown_hydra_option_exits_with_hydras_message():
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"} | {"USFLOW_ROOT": str(ROOT)}
-    result = subprocess.run([sys.executable, "train.py", override], cwd=ROOT, env=env, capture_output=True, text=True,
-                            timeout=300)
+    result = subprocess.run([sys.executable, "train.py", "nosuchkey=1"], cwd=ROOT, env=env, capture_output=True,
+                            text=True, timeout=300)
     assert result.returncode != 0
-    assert message in result.stderr + result.stdout, result.stderr[-2000:]
+    assert "Could not override 'nosuchkey'" in result.stderr + result.stdout, result.stderr[-2000:]
     assert "Traceback" not in result.stderr
+
+
+def test_an_unknown_config_choice_is_hydras_one_line_error(tmp_path):
+    from hydra.errors import MissingConfigException
+
+    from usflow.cli.common import compose_config
+
+    with pytest.raises(MissingConfigException, match="Could not find 'model/nosuchmodel'") as raised:
+        compose_config(ROOT / "configs", "train", ["model=nosuchmodel"], tmp_path)
+    assert str(raised.value).splitlines()[0].startswith("In 'train': Could not find 'model/nosuchmodel'")

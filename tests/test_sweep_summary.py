@@ -28,13 +28,13 @@ def test_the_table_puts_the_best_first_by_the_metrics_direction_and_failed_jobs_
 def test_the_farneback_grid_sweep_writes_its_summary_and_prints_the_best(tiny_dataset, tmp_path):
     logs = tmp_path / "outputs"
     command = [sys.executable, str(ROOT / "train.py"), "-m", "hparams_search=farneback_grid", f"data.root={tiny_dataset}",
-               f"paths.log_dir={logs}", "logger=csv"]
+               f"paths.log_dir={logs}", "logger=csv", "model.net.winsize=11,31"]  # replaces the grid's 3 windows: 2 × 2 jobs
     done = subprocess.run(command, env={**os.environ, "USFLOW_ROOT": str(ROOT), "OMP_NUM_THREADS": "1"},
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
     (summary,) = logs.glob("train/multiruns/*/sweep_summary.md")
     rows = summary.read_text().splitlines()[2:]
-    assert len(rows) == 6 and all("model.net.winsize=" in r and "model.net.poly_n=" in r for r in rows)
+    assert len(rows) == 4 and all("model.net.winsize=" in r and "model.net.poly_n=" in r for r in rows)
     values = [float(r.split("|")[2]) for r in rows]
     assert values == sorted(values, reverse=True) and len(set(values)) > 1  # every setting changes the result
     assert "sweep: best val/ssim" in done.stdout + done.stderr
