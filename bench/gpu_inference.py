@@ -28,24 +28,19 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from usflow.data.generate import fresh_test_seeds
+from bench_pareto import locations
 from usflow.eval.metrics import end_point_error
 from usflow.flow import flow_to_torch
 from usflow.registration import load_registrar
-from usflow.sim import PhantomConfig, PhantomScene
 
 
 def pairs(size: int, n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     """``deformed``, ``reference`` ``(n, 1, size, size)`` in [0, 1], ground truth ``(n, 2, size, size)`` and the
-    pixels it is defined on ``(n, size, size)``, from the first ``n`` fresh test locations."""
-    frames = []
-    for seed in fresh_test_seeds(n):
-        scene = PhantomScene(seed, PhantomConfig(image_size=size))
-        frames.append((scene.render(10.0), scene.render(2.0)))
+    pixels it is defined on ``(n, size, size)``: the first ``n`` fresh test locations of bench_pareto.py."""
+    data = locations(size, n)
     as_images = lambda images: torch.from_numpy(np.stack(images).astype(np.float32) / 255.0)[:, None]  # noqa: E731
-    return (as_images([d.image for d, _ in frames]), as_images([r.image for _, r in frames]),
-            torch.stack([flow_to_torch(d.flow) for d, _ in frames]),
-            torch.from_numpy(np.stack([d.inside_reference for d, _ in frames])))
+    return (as_images([d.deformed for d in data]), as_images([d.reference for d in data]),
+            torch.stack([flow_to_torch(d.flow) for d in data]), torch.from_numpy(np.stack([d.inside for d in data])))
 
 
 def settings(compile_too: bool) -> list[dict]:

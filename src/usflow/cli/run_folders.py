@@ -42,7 +42,7 @@ def run_dir(ckpt_path: str | None, runs_dir: str, stamp: str) -> str:
     """Hydra's run folder (``${usflow.run_dir:${ckpt_path},<runs dir>,<timestamp>}`` in train.yaml): the resumed
     run's folder for ``ckpt_path=last`` or a checkpoint inside a run folder, a new ``<runs_dir>/<stamp>``
     otherwise."""
-    if ckpt_path in (None, "", "None", "null"):
+    if _starts_new_run(ckpt_path):
         return f"{runs_dir}/{stamp}"
     if ckpt_path == LAST:
         return str(newest_resumable_run(runs_dir))
@@ -53,7 +53,12 @@ def run_dir(ckpt_path: str | None, runs_dir: str, stamp: str) -> str:
 def hydra_subdir(ckpt_path: str | None, stamp: str) -> str:
     """Where Hydra records a job's config in its run folder: ``.hydra``, and ``.hydra/resumed_<stamp>`` for a resumed
     run, so that the first record is kept."""
-    return ".hydra" if ckpt_path in (None, "", "None", "null") else f".hydra/resumed_{stamp}"
+    return ".hydra" if _starts_new_run(ckpt_path) else f".hydra/resumed_{stamp}"
+
+
+def _starts_new_run(ckpt_path: str | None) -> bool:
+    """Whether a resolver's ``${ckpt_path}`` says no checkpoint (OmegaConf passes null as None, or as text)."""
+    return ckpt_path in (None, "", "None", "null")
 
 
 def resume_checkpoint(ckpt_path: str | None, out_dir: str | Path) -> Path | None:

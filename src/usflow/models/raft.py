@@ -49,17 +49,9 @@ class RAFTRegistrar(Registrar):
         super().__init__()
         if variant not in VARIANTS:
             raise ValueError(f"variant: expected one of {', '.join(VARIANTS)}, got {variant!r}")
-        if num_iters < 1:
-            raise ValueError(f"num_iters: expected >= 1, got {num_iters}")
-        if stop_below_px is not None and not stop_below_px > 0:
-            raise ValueError(f"stop_below_px: expected a positive number of px or null, got {stop_below_px}")
         self.variant = variant
-        self.num_iters = num_iters
         self.min_size = min_size
-        self.stop_below_px = stop_below_px
-        self.config = {"variant": variant, "num_iters": num_iters, "min_size": min_size}  # rebuilds it (no weights path)
-        if stop_below_px is not None:
-            self.config["stop_below_px"] = stop_below_px
+        self._set_iterations({"variant": variant, "min_size": min_size}, num_iters, stop_below_px)
         self.raft = VARIANTS[variant](weights=None, progress=False)
         # Near-black ultrasound regions (lumens, shadows, masked images) drive activations subnormal,
         # which makes RAFT ~50x slower on CPUs; flushing them to zero changes no result that matters.
@@ -70,17 +62,21 @@ class RAFTRegistrar(Registrar):
     def with_iterations(self, num_iters: int, stop_below_px: float | None = None) -> "RAFTRegistrar":
         """The same network (weights shared, not copied) running ``num_iters`` update iterations (adaptive with
         ``stop_below_px``, as in the constructor)."""
+        other = copy.copy(self)
+        other._set_iterations(self.config, num_iters, stop_below_px)
+        return other
+
+    def _set_iterations(self, config: dict, num_iters: int, stop_below_px: float | None) -> None:
+        """Validate and set the iteration settings, and :attr:`config` (what rebuilds the network, no weights
+        path): ``config`` with them."""
         if num_iters < 1:
             raise ValueError(f"num_iters: expected >= 1, got {num_iters}")
         if stop_below_px is not None and not stop_below_px > 0:
             raise ValueError(f"stop_below_px: expected a positive number of px or null, got {stop_below_px}")
-        other = copy.copy(self)
-        other.num_iters, other.stop_below_px = num_iters, stop_below_px
-        other.config = {**self.config, "num_iters": num_iters}
-        other.config.pop("stop_below_px", None)
+        self.num_iters, self.stop_below_px = num_iters, stop_below_px
+        self.config = {**{k: v for k, v in config.items() if k != "stop_below_px"}, "num_iters": num_iters}
         if stop_below_px is not None:
-            other.config["stop_below_px"] = stop_below_px
-        return other
+            self.config["stop_below_px"] = stop_below_px
 
     def forward(self, deformed: torch.Tensor, reference: torch.Tensor, flow_init: torch.Tensor | None = None) -> torch.Tensor:
         """The last iteration's flow ``(B, 2, H, W)``."""
