@@ -60,8 +60,13 @@ def _run_overrides(args, experiment: str, seed: int, steps: int, name: str, run_
 
 
 def pretrain_overrides(args, seed: int, run_dir: Path) -> list[str]:
-    """train.py's overrides for one seed's pre-training on generated textures (``experiment=uraft_pretrain``)."""
-    return _run_overrides(args, "uraft_pretrain", seed, args.pretrain_steps, f"raft_textures_seed{seed}", run_dir)
+    """train.py's overrides for one seed's pre-training on generated textures (``experiment=uraft_pretrain``):
+    of ``--train``, only those naming the data location reach it (validation runs on the dataset's pairs), as
+    in U-RAFT's recipe (:data:`usflow.cli.recipe.PASSED_TO_EVERY_STAGE`)."""
+    from usflow.cli.recipe import PASSED_TO_EVERY_STAGE
+
+    passed = [o for o in args.train if o.startswith(PASSED_TO_EVERY_STAGE) and not o.startswith("seed=")]
+    return [*_run_overrides(args, "uraft_pretrain", seed, args.pretrain_steps, f"raft_textures_seed{seed}", run_dir), *passed]
 
 
 def train_overrides(args, loss: str, seed: int, run_dir: Path, pretrained: Path | None = None) -> list[str]:

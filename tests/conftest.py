@@ -18,6 +18,7 @@ from usflow.flow import warp
 from usflow.registration import registrar_record
 
 BENCH = Path(__file__).resolve().parents[1] / "bench"
+REPO_DATA = BENCH.parent / "data"
 TINY_SIZE = 64
 TINY_FORCES = [2.0, 4.0, 6.0, 8.0, 10.0, 12.0]
 
@@ -57,6 +58,24 @@ def write_tiny_dataset(root, *, n_sequences: int = 4, size: int = TINY_SIZE, see
             flows=flows,
         )
     return root
+
+
+@pytest.fixture(autouse=True, scope="session")
+def no_simulation_into_the_repositorys_data():
+    """The suite never simulates a dataset into the repository's ``data/`` (the 256 px phantom default and its
+    fresh test set take minutes): a test that would, e.g. by leaving out ``data.root``, fails there instead."""
+    import usflow.data.generate as generate
+
+    write = generate._write
+
+    def refuse_repo_data(out_dir, *args, **kwargs):
+        if Path(out_dir).resolve().is_relative_to(REPO_DATA.resolve()):
+            raise RuntimeError(f"a test simulated {out_dir} into the repository's data/: give it data.root (tiny data)")
+        return write(out_dir, *args, **kwargs)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(generate, "_write", refuse_repo_data)
+        yield
 
 
 @pytest.fixture

@@ -39,7 +39,10 @@ def registration_panel(
     ]
     if gt_flow is not None:
         panels.append(("ground truth (colour, same scale)", colours[1], None))
-    fig, axes = plt.subplots(1, len(panels), figsize=(2.6 * len(panels), 2.9))
+    # every axis is off (no tick labels): a fixed layout fits, where tight_layout's text measuring costs as
+    # much as drawing the figure
+    fig, axes = plt.subplots(1, len(panels), figsize=(2.6 * len(panels), 2.9), gridspec_kw=dict(
+        left=0.01, right=0.99, bottom=0.02, top=0.80 if title else 0.88, wspace=0.06))
     for ax, (label, img, cmap) in zip(axes, panels):
         ax.imshow(img, cmap=cmap, vmin=0 if cmap else None, vmax=1 if cmap == "gray" else None)
         ax.set_title(label, fontsize=9)
@@ -48,6 +51,5 @@ def registration_panel(
     axes[1].quiver(xs, ys, flow[ys, xs, 0], flow[ys, xs, 1], color="yellow", angles="xy", scale_units="xy", scale=1.0, width=0.005)  # true length
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
     return fig
 
