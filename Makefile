@@ -22,8 +22,10 @@ demo: $(STAMP)
 	$(PY) train.py experiment=demo
 	$(PY) eval.py "ckpt_path=[weights/uraft.pt,weights/uraft_dis_vr_chain.pt]"
 
+# the suite in TEST_WORKERS processes (pytest-xdist; tests/conftest.py shares the cores among them)
+TEST_WORKERS ?= 2
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_WORKERS)
 
 bench: $(STAMP)
 	$(PY) bench/bench_sim.py

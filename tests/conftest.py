@@ -4,6 +4,7 @@ registrars written as weights files, and the bench/ scripts run in-process."""
 from __future__ import annotations
 
 import importlib.util
+import os
 import sys
 from pathlib import Path
 
@@ -19,6 +20,14 @@ from usflow.registration import registrar_record
 
 BENCH = Path(__file__).resolve().parents[1] / "bench"
 REPO_DATA = BENCH.parent / "data"
+
+if "PYTEST_XDIST_WORKER_COUNT" in os.environ:  # pytest -n N (make test): the cores shared among the N workers
+    import cv2
+
+    _threads = max(1, (os.cpu_count() or 1) // int(os.environ["PYTEST_XDIST_WORKER_COUNT"]))
+    torch.set_num_threads(_threads)
+    cv2.setNumThreads(_threads)
+    os.environ["OMP_NUM_THREADS"] = str(_threads)  # and the processes the tests start
 TINY_SIZE = 64
 TINY_FORCES = [2.0, 4.0, 6.0, 8.0, 10.0, 12.0]
 

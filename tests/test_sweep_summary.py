@@ -28,7 +28,7 @@ def test_the_table_puts_the_best_first_by_the_metrics_direction_and_failed_jobs_
 def test_the_farneback_grid_sweep_writes_its_summary_and_prints_the_best(tiny_dataset, tmp_path):
     logs = tmp_path / "outputs"
     command = [sys.executable, str(ROOT / "train.py"), "-m", "hparams_search=farneback_grid", f"data.root={tiny_dataset}",
-               f"paths.log_dir={logs}", "logger=csv", "model.net.winsize=11,31"]  # replaces the grid's 3 windows: 2 × 2 jobs
+               f"paths.log_dir={logs}", "logger=csv", "test=false", "callbacks=none", "model.net.winsize=11,31"]  # replaces the grid's 3 windows: 2 × 2 jobs
     done = subprocess.run(command, env={**os.environ, "USFLOW_ROOT": str(ROOT), "OMP_NUM_THREADS": "1"},
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
@@ -43,7 +43,7 @@ def test_the_farneback_grid_sweep_writes_its_summary_and_prints_the_best(tiny_da
 def test_the_optuna_search_optimises_the_validation_score_train_returns(tiny_dataset, tmp_path):
     logs = tmp_path / "outputs"
     command = [sys.executable, str(ROOT / "train.py"), "-m", "experiment=uraft_phantom", "hparams_search=uraft_optuna",
-               "hydra.sweeper.n_trials=2", f"data.root={tiny_dataset}", f"paths.log_dir={logs}", "logger=csv",
+               "hydra.sweeper.n_trials=2", f"data.root={tiny_dataset}", f"paths.log_dir={logs}", "logger=csv", "test=false", "callbacks=none",
                "trainer.max_steps=2", "trainer.val_check_interval=2", "model.net.num_iters=2", "data.train_crop=48",
                "data.batch_size=2"]
     done = subprocess.run(command, env={**os.environ, "USFLOW_ROOT": str(ROOT), "OMP_NUM_THREADS": "1"},
