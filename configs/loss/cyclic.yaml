@@ -11,4 +11,6 @@ loss:
   blur_sigmas: []   # the thesis's loss; experiment=uraft_phantom adds blurred scales (docs/registration.md)
   known_motion_weight: 0.0   # the thesis's loss; > 0 adds self-supervision on known-motion pairs (needs data.known_motion)
   teacher_weight: 0.0   # the thesis's loss; > 0 distils a teacher registrar's flows (needs data.teacher)
+  warm_start_probability: 0.0   # the thesis's training (from zero flow); > 0 warm-starts the known-motion pairs from their flow + an error
+  warm_start_px: 4.0   # the largest such error, px
   mask_out_of_view: false   # the thesis's loss; true blanks pixels whose source left the image in the similarity term

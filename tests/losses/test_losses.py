@@ -167,6 +167,41 @@ def test_known_motion_term_scores_the_network_on_the_known_pair():
         UnsupervisedRegistrationLoss(known_motion_weight=-1.0)
 
 
+class StartRecorder(torch.nn.Module):
+    """One iteration returning its start (zero without one), recording every ``flow_init`` it was given."""
+
+    def __init__(self):
+        super().__init__()
+        self.starts = []
+
+    def iterations(self, deformed, reference, flow_init=None):
+        self.starts.append(flow_init)
+        return [torch.zeros(deformed.shape[0], 2, *deformed.shape[-2:]) if flow_init is None else flow_init]
+
+
+def test_warm_start_term_starts_the_known_pair_from_its_flow_plus_a_smooth_bounded_error():
+    torch.manual_seed(0)
+    batch = {k: torch.rand(3, 1, 64, 64) for k in ("deformed", "reference", "known_deformed", "known_reference")}
+    batch["known_flow"] = torch.full((3, 2, 64, 64), 2.0)
+    batch["known_valid"] = torch.ones(3, 64, 64, dtype=torch.bool)
+    net = StartRecorder()
+    terms = UnsupervisedRegistrationLoss(known_motion_weight=1.0, warm_start_probability=1.0, warm_start_px=3.0)(net=net, batch=batch)
+    photometric, known = net.starts  # the dataset's pair from zero, the known pair from its flow + an error
+    assert photometric is None and known is not None
+    error = known - batch["known_flow"]
+    peaks = error.abs().amax(dim=(1, 2, 3))
+    assert (peaks <= 3.0 + 1e-5).all() and (peaks > 0).all() and len(set(peaks.tolist())) == 3  # each pair its own size
+    assert float(error.diff(dim=-1).abs().max()) < 0.1 * float(peaks.max())  # smooth: small steps between neighbours
+    assert float(terms["known_motion"]) == pytest.approx(float(error.abs().sum(dim=1).mean()), rel=1e-5)
+    net = StartRecorder()
+    UnsupervisedRegistrationLoss(known_motion_weight=1.0)(net=net, batch=batch)
+    assert net.starts == [None, None]  # the default: every pair from zero flow
+    with pytest.raises(ValueError, match="known_motion_weight > 0"):
+        UnsupervisedRegistrationLoss(warm_start_probability=0.5)
+    with pytest.raises(ValueError, match="warm_start_probability"):
+        UnsupervisedRegistrationLoss(known_motion_weight=1.0, warm_start_probability=1.5)
+
+
 def test_teacher_term_distils_the_teachers_flow_where_it_is_valid():
     """teacher_weight adds RAFT's sequence L1 of the pair's own flows against the teacher's, on valid pixels."""
     from usflow.losses.registration import sequence_flow_error

@@ -28,6 +28,13 @@ compression) are blanked in both images of the similarity term, as the feature m
 featureless pixels: there is nothing in the source image to match them (the mask follows the flow, without
 gradient).
 
+``warm_start_probability`` (usflow's addition, default 0 = every pair from zero flow, the thesis's training):
+with that probability per batch, the known-motion pair's iterations start from its known flow plus a smooth
+random error of up to ``warm_start_px`` (each pair its own amplitude, uniform in [0, ``warm_start_px``]), and the
+same sequence error asks the network to correct it. Video tracking starts each frame from the previous frame's
+flow (:class:`usflow.streaming.StreamingRegistrar`); a network trained from zero flow only has never learnt to
+pull a wrong start back, and its error can grow from frame to frame.
+
 ``teacher_weight`` (usflow's addition, default 0): adds that weight times RAFT's L1 sequence error against the
 batch's teacher flows (``teacher_flow`` where ``teacher_valid``, :mod:`usflow.data.teacher`): a slower
 registrar's flows of the whole pairs, distilled into the network (SMURF-style self-supervision; pseudo-labels,
@@ -64,8 +71,16 @@ class UnsupervisedRegistrationLoss(nn.Module):
         known_motion_weight: float = 0.0,
         teacher_weight: float = 0.0,
         mask_out_of_view: bool = False,
+        warm_start_probability: float = 0.0,
+        warm_start_px: float = 4.0,
     ):
         super().__init__()
+        if not 0.0 <= warm_start_probability <= 1.0 or warm_start_px < 0:
+            raise ValueError(f"warm_start_probability, warm_start_px: expected a probability and px >= 0, got "
+                             f"{warm_start_probability}, {warm_start_px}")
+        if warm_start_probability > 0 and known_motion_weight == 0:
+            raise ValueError("warm_start_probability > 0 warm-starts the known-motion pairs: set known_motion_weight > 0")
+        self.warm_start_probability, self.warm_start_px = float(warm_start_probability), float(warm_start_px)
         for name, weight in (("known_motion_weight", known_motion_weight), ("teacher_weight", teacher_weight)):
             if weight < 0:
                 raise ValueError(f"{name}: expected a weight >= 0, got {weight}")
@@ -106,10 +121,14 @@ class UnsupervisedRegistrationLoss(nn.Module):
         return out
 
     def _known_motion(self, net, batch) -> torch.Tensor:
-        """RAFT's sequence L1 error on the known-motion pair."""
+        """RAFT's sequence L1 error on the known-motion pair, from zero flow or (``warm_start_probability``) from
+        the known flow with an error added."""
         if "known_flow" not in batch:
             raise KeyError("known_motion_weight > 0 needs known-motion pairs in the batch: set data.known_motion (e.g. {})")
-        flows = iteration_flows(net, batch["known_deformed"], batch["known_reference"])
+        start = None
+        if self.warm_start_probability > 0 and float(torch.rand(())) < self.warm_start_probability:
+            start = batch["known_flow"] + smooth_random_error(batch["known_flow"], self.warm_start_px)
+        flows = iteration_flows(net, batch["known_deformed"], batch["known_reference"], flow_init=start)
         return sequence_flow_error(flows, batch["known_flow"], batch["known_valid"], self.gamma)
 
     def _sequence(self, target, source, flows, feature_map):
@@ -163,8 +182,20 @@ def sequence_flow_error(flows: list[torch.Tensor], target: torch.Tensor, valid: 
     return loss
 
 
-def iteration_flows(net, deformed, reference) -> list[torch.Tensor]:
-    """Every iteration's flow ``(B, 2, H, W)`` of ``net`` (one, for a registrar without ``iterations``)."""
+def iteration_flows(net, deformed, reference, flow_init: torch.Tensor | None = None) -> list[torch.Tensor]:
+    """Every iteration's flow ``(B, 2, H, W)`` of ``net`` (one, for a registrar without ``iterations``), from
+    ``flow_init`` ``(B, 2, H, W)`` when given, else from zero."""
+    start = {} if flow_init is None else {"flow_init": flow_init}
     if hasattr(net, "iterations"):
-        return net.iterations(deformed, reference)
-    return [net(deformed, reference)]
+        return net.iterations(deformed, reference, **start)
+    return [net(deformed, reference, **start)]
+
+
+def smooth_random_error(flow: torch.Tensor, max_px: float, grid: int = 3) -> torch.Tensor:
+    """A smooth random field shaped like ``flow`` ``(B, 2, H, W)``: bicubic from a ``grid`` × ``grid`` Gaussian
+    lattice, each pair scaled so that its largest |component| is uniform in [0, ``max_px``] (no gradient)."""
+    b = flow.shape[0]
+    lattice = torch.randn(b, 2, grid, grid, device=flow.device)
+    field = nn.functional.interpolate(lattice, size=flow.shape[-2:], mode="bicubic", align_corners=True)
+    peak = field.abs().amax(dim=(1, 2, 3), keepdim=True).clamp(min=1e-6)
+    return (field / peak * torch.rand(b, 1, 1, 1, device=flow.device) * max_px).to(flow.dtype)
