@@ -56,6 +56,10 @@ class LatestCheckpoint(Checkpoint):
     if given) at a step with no validation due, at the end of training, and on the first Ctrl-C or SIGTERM at the
     next such point, after which training stops with :class:`TrainingInterrupted`. A second Ctrl-C stops at once
     without saving.
+
+    In a data-parallel run every process takes each decision together (a checkpoint is collective): a save when
+    any process's clock or step count calls for one, and a stop when any process was signalled, so a SIGTERM to
+    one process (a cluster's, or Ctrl-C reaching them all) stops every process after the same step.
     """
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -78,7 +82,7 @@ class LatestCheckpoint(Checkpoint):
 
     def on_train_start(self, trainer, pl_module):
         self._saved_at = time.monotonic()
-        if trainer.is_global_zero and _on_main_thread():
+        if _on_main_thread():
             self._previous_handlers = {s: signal.signal(s, self._on_signal) for s in self.SIGNALS}
 
     def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx):
@@ -87,7 +91,8 @@ class LatestCheckpoint(Checkpoint):
         step = trainer.global_step
         by_time = self.every_minutes is not None and time.monotonic() - self._saved_at >= 60 * self.every_minutes
         by_steps = self.every_n_steps is not None and step % self.every_n_steps == 0
-        if by_time or by_steps or self._requested is not None:
+        self._agree_on_stopping(trainer)
+        if _any_process(trainer, by_time or by_steps) or self._requested is not None:
             self.save(trainer)
         self._stop_if_requested(trainer)
 
@@ -95,6 +100,7 @@ class LatestCheckpoint(Checkpoint):
         if trainer.sanity_checking or trainer.state.fn != TrainerFn.FITTING:
             return
         self.save(trainer)
+        self._agree_on_stopping(trainer)
         self._stop_if_requested(trainer)
 
     def on_train_end(self, trainer, pl_module):
@@ -110,6 +116,11 @@ class LatestCheckpoint(Checkpoint):
         self._requested = signum
         log.warning("%s: saving %s after this step, then stopping (Ctrl-C again: stop now without saving)",
                     signal.Signals(signum).name, self.path)
+
+    def _agree_on_stopping(self, trainer):
+        """A stop asked of any process is asked of all (as SIGTERM where this one had no signal)."""
+        if _any_process(trainer, self._requested is not None) and self._requested is None:
+            self._requested = signal.SIGTERM
 
     def _stop_if_requested(self, trainer):
         if self._requested is not None:
@@ -184,6 +195,13 @@ def _validation_due(trainer: L.Trainer) -> bool:
     """Whether Lightning validates right after the current training step (its own rule, from its fit loop)."""
     fit_loop = trainer.fit_loop
     return fit_loop.epoch_loop._should_check_val_fx(fit_loop._data_fetcher)
+
+
+def _any_process(trainer: L.Trainer, decision: bool) -> bool:
+    """``decision`` of this process, or of any process of a data-parallel run (one all-reduce)."""
+    if trainer.world_size == 1:
+        return decision
+    return bool(trainer.strategy.reduce_boolean_decision(decision, all=False))
 
 
 def _on_main_thread() -> bool:
