@@ -1,7 +1,7 @@
 """Does a registrar read motion from the images, or answer with a template? Checks with a known answer.
 
     .venv/bin/python bench/known_motion_checks.py CHECKPOINT ... [--classical farneback dis] [--out FILE.md]
-        [--frames real|validation] [--threads 1] [--figure FILE.png]
+        [--frames real|validation] [--threads 1] [--figure FILE.png] [--shift-gain PX ...]
 
 For each registrar (a usflow checkpoint or weights file: a network or a pipeline, ``FILE@K`` for stage ``K``
 of a pipeline alone; or a classical method by name) and each frame, :func:`usflow.eval.known_motion.known_motion_checks`: mean |u| between two identical
@@ -11,7 +11,9 @@ copies and between two copies with independent noise (σ = 2 grey levels), and t
 of each validation location of the phantom default (what a choice may look at). Prints a Markdown table
 (mean over frames, and the worst frame) and writes it to ``--out`` when given (never overwritten);
 ``--figure``: per registrar, the motion |u| it reports between two identical copies of the first frame
-(a template shows as structure where there should be none).
+(a template shows as structure where there should be none). ``--shift-gain PX ...``: also, per registrar, the
+median motion it reports for a constant shift of each PX, lateral and axial, divided by PX (mean over frames;
+1 reads the shift exactly, below 1 shrinks it: :func:`usflow.eval.known_motion.shift_gain`).
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from usflow.eval.known_motion import CHECKS, known_motion_checks  # noqa: E402
+from usflow.eval.known_motion import AXES, CHECKS, known_motion_checks, shift_gain  # noqa: E402
 from usflow.flow import flow_to_numpy  # noqa: E402
 from usflow.registration import CLASSICAL, load_registrar, read_checkpoint  # noqa: E402
 
@@ -92,7 +94,11 @@ def main() -> None:
     parser.add_argument("--out", default=None, help="also write the table here (must not exist)")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--figure", default=None, help="also draw the identical-frame motion of each registrar here")
+    parser.add_argument("--shift-gain", nargs="*", type=float, default=[], metavar="PX",
+                        help="also the reported / true motion of constant shifts of PX, lateral and axial")
     args = parser.parse_args()
+    if any(px == 0 for px in args.shift_gain):
+        parser.error(f"--shift-gain {args.shift_gain}: expected non-zero shifts in px")
     for given in (args.out, args.figure):
         if given and Path(given).exists():
             parser.error(f"--out, --figure {given}: exists; name a new file")
@@ -109,6 +115,15 @@ def main() -> None:
         worst = [np.max([r[c] for r in results]) for c in CHECKS]
         lines.append("| " + " | ".join([registrar_name(spec), *(f"{v:.3f}" for v in (*means, *worst))]) + " |")
         print(lines[-1], flush=True)
+    if args.shift_gain:
+        lines += ["", f"Reported / true motion of a constant shift (median over pixels, mean over the {len(images)} frames).", "",
+                  "| registrar | axis | " + " | ".join(f"{px:g} px" for px in args.shift_gain) + " |",
+                  "|---|---|" + "---|" * len(args.shift_gain)]
+        for name, net in nets.items():
+            for axis in AXES:
+                gains = [np.mean([shift_gain(net, image, px, axis) for image in images.values()]) for px in args.shift_gain]
+                lines.append(f"| {name} | {axis} | " + " | ".join(f"{g:.2f}" for g in gains) + " |")
+                print(lines[-1], flush=True)
     table = "\n".join(lines) + "\n"
     print(table)
     if args.out:

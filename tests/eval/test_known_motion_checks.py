@@ -1,11 +1,12 @@
 """The known-answer checks of usflow.eval.known_motion: they pass for a correct registrar and catch a template."""
 
 import numpy as np
+import pytest
 import torch
 from scipy.ndimage import gaussian_filter
 
 from usflow.baselines import FarnebackRegistrar, IdentityRegistrar
-from usflow.eval.known_motion import CHECKS, known_motion_checks, smooth_warp
+from usflow.eval.known_motion import CHECKS, known_motion_checks, shift_gain, smooth_warp
 
 
 def _frame(seed=0, shape=(96, 112)):
@@ -44,3 +45,18 @@ def test_a_template_is_caught():
 def test_smooth_warp_reaches_its_amplitude():
     field = smooth_warp((64, 80), np.random.default_rng(0), 4.0)
     assert field.shape == (64, 80, 2) and abs(np.abs(field).max() - 4.0) < 1e-5
+
+
+def test_shift_gain_is_one_for_a_registrar_that_reads_the_shift_and_shows_a_shrinking_one():
+    frame = _frame(3)
+    for axis in ("lateral", "axial"):
+        assert abs(shift_gain(FarnebackRegistrar(), frame, 2.0, axis) - 1.0) < 0.1
+        assert shift_gain(IdentityRegistrar(), frame, 2.0, axis) == 0.0
+
+    class Halves(torch.nn.Module):  # reads the motion, reports half of it
+        def forward(self, deformed, reference):
+            return 0.5 * FarnebackRegistrar()(deformed, reference)
+
+    assert abs(shift_gain(Halves(), frame, 2.0, "lateral") - 0.5) < 0.05
+    with pytest.raises(ValueError, match="axis"):
+        shift_gain(IdentityRegistrar(), frame, 2.0, "depth")

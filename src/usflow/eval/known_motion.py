@@ -16,6 +16,7 @@ from scipy.ndimage import gaussian_filter
 from usflow.flow import flow_to_numpy, source_inside, warp
 
 CHECKS = ("identical_px", "noisy_copies_px", "shift_error_px", "warp_error_px")
+AXES = {"lateral": 0, "axial": 1}  # flow component of each image axis: x (columns), y (rows, depth)
 
 
 def smooth_warp(shape: tuple[int, int], rng: np.random.Generator, max_px: float) -> np.ndarray:
@@ -48,16 +49,9 @@ def known_motion_checks(
 
     Errors are averaged over pixels ``margin`` px inside the image whose moved source lies inside it.
     """
-    reference = np.asarray(image, np.float32) / (255.0 if np.asarray(image).dtype == np.uint8 else 1.0)
-    if reference.ndim != 2:
-        raise ValueError(f"image: expected one 2-D grayscale frame (H, W), got shape {reference.shape}")
+    reference = _unit_frame(image)
     rng = np.random.default_rng(seed)
-    inner = np.zeros(reference.shape, bool)
-    inner[margin:-margin, margin:-margin] = True
-
-    def flow_of(deformed: np.ndarray, ref: np.ndarray) -> np.ndarray:
-        as_t = lambda a: torch.from_numpy(np.clip(a, 0, 1).astype(np.float32))[None, None]  # noqa: E731
-        return flow_to_numpy(registrar(as_t(deformed), as_t(ref))[0])
+    inner = _inner(reference.shape, margin)
 
     def noisy(a: np.ndarray) -> np.ndarray:
         return a + rng.normal(0.0, noise_grey / 255.0, a.shape).astype(np.float32)
@@ -70,8 +64,44 @@ def known_motion_checks(
     shift = np.broadcast_to(np.asarray(shift_px, np.float32), zero.shape).copy()
     smooth = smooth_warp(reference.shape, rng, warp_px)
     return {
-        "identical_px": error(flow_of(reference, reference), zero),
-        "noisy_copies_px": error(flow_of(noisy(reference), noisy(reference)), zero),
-        "shift_error_px": error(flow_of(warp(reference, shift), reference), shift),
-        "warp_error_px": error(flow_of(warp(reference, smooth), reference), smooth),
+        "identical_px": error(_registered(registrar, reference, reference), zero),
+        "noisy_copies_px": error(_registered(registrar, noisy(reference), noisy(reference)), zero),
+        "shift_error_px": error(_registered(registrar, warp(reference, shift), reference), shift),
+        "warp_error_px": error(_registered(registrar, warp(reference, smooth), reference), smooth),
     }
+
+
+@torch.no_grad()
+def shift_gain(registrar, image: np.ndarray, shift_px: float, axis: str, *, margin: int = 8) -> float:
+    """Median reported motion along ``axis`` ("lateral": x, "axial": y) divided by ``shift_px``, for a copy of
+    ``image`` ``(H, W)`` moved by a constant ``shift_px`` along that axis (1: the shift read exactly; below 1:
+    shrunk towards zero motion, e.g. by a prior learnt from compressions that move tissue mostly axially).
+    Pixels ``margin`` px inside the image whose source lies inside it."""
+    if axis not in AXES or shift_px == 0:
+        raise ValueError(f"axis, shift_px: expected one of {', '.join(AXES)} and a non-zero shift, got {axis!r}, {shift_px}")
+    reference = _unit_frame(image)
+    shift = np.zeros((*reference.shape, 2), np.float32)
+    shift[..., AXES[axis]] = shift_px
+    flow = _registered(registrar, warp(reference, shift), reference)
+    return float(np.median(flow[_inner(reference.shape, margin) & source_inside(shift), AXES[axis]]) / shift_px)
+
+
+def _unit_frame(image: np.ndarray) -> np.ndarray:
+    """``image`` ``(H, W)`` (uint8, or float in [0, 1]) as float32 in [0, 1]."""
+    frame = np.asarray(image, np.float32) / (255.0 if np.asarray(image).dtype == np.uint8 else 1.0)
+    if frame.ndim != 2:
+        raise ValueError(f"image: expected one 2-D grayscale frame (H, W), got shape {frame.shape}")
+    return frame
+
+
+def _inner(shape: tuple[int, int], margin: int) -> np.ndarray:
+    """``(H, W)`` bool: the pixels at least ``margin`` px inside the image."""
+    inner = np.zeros(shape, bool)
+    inner[margin:-margin, margin:-margin] = True
+    return inner
+
+
+def _registered(registrar, deformed: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """``registrar``'s flow ``(H, W, 2)`` of two ``(H, W)`` frames in [0, 1] (clipped there)."""
+    as_t = lambda a: torch.from_numpy(np.clip(a, 0, 1).astype(np.float32))[None, None]  # noqa: E731
+    return flow_to_numpy(registrar(as_t(deformed), as_t(reference))[0])
