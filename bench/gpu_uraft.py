@@ -62,10 +62,10 @@ def _run_overrides(args, experiment: str, seed: int, steps: int, name: str, run_
 def pretrain_overrides(args, seed: int, run_dir: Path) -> list[str]:
     """train.py's overrides for one seed's pre-training on generated textures (``experiment=uraft_pretrain``):
     of ``--train``, only those naming the data location reach it (validation runs on the dataset's pairs), as
-    in U-RAFT's recipe (:data:`usflow.cli.recipe.PASSED_TO_EVERY_STAGE`)."""
-    from usflow.cli.recipe import PASSED_TO_EVERY_STAGE
+    in U-RAFT's recipe (:func:`usflow.cli.recipe.passed_to_every_stage`; the seed is the schedule's own)."""
+    from usflow.cli.recipe import passed_to_every_stage
 
-    passed = [o for o in args.train if o.startswith(PASSED_TO_EVERY_STAGE) and not o.startswith("seed=")]
+    passed = [o for o in passed_to_every_stage(args.train) if not o.startswith("seed=")]
     return [*_run_overrides(args, "uraft_pretrain", seed, args.pretrain_steps, f"raft_textures_seed{seed}", run_dir), *passed]
 
 

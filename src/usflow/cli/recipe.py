@@ -90,13 +90,19 @@ def recipe_name(cfg: DictConfig, choices: dict) -> str | None:
     return name
 
 
+def passed_to_every_stage(overrides: list[str]) -> list[str]:
+    """Of a command line's ``overrides``, those that reach every stage, not only the last: the data and the seed
+    (:data:`PASSED_TO_EVERY_STAGE`)."""
+    return [o for o in overrides if o.startswith(PASSED_TO_EVERY_STAGE)]
+
+
 def stage_configs(config_dir: str | Path, stages: list[Stage], user_overrides: list[str], output_dir: str | Path) -> list[DictConfig]:
     """Each stage's composed config, writing to ``<output_dir>/<stage name>`` and starting from the previous
     stage's checkpoint."""
     own = [o for o in user_overrides if not o.startswith((*RECIPE_CHOICES, "paths.output_dir=", "ckpt_path="))]
     configs, previous = [], None
     for i, stage in enumerate(stages):
-        passed = own if i == len(stages) - 1 else [o for o in own if o.startswith(PASSED_TO_EVERY_STAGE)]
+        passed = own if i == len(stages) - 1 else passed_to_every_stage(own)
         start = [f"{stages[i - 1].hands_on}={previous}"] if previous else []
         out = Path(output_dir) / stage.name
         configs.append(compose_config(config_dir, "train", [*stage.overrides, *start, *passed, "recipe=null"], out))

@@ -91,8 +91,9 @@ class LatestCheckpoint(Checkpoint):
         step = trainer.global_step
         by_time = self.every_minutes is not None and time.monotonic() - self._saved_at >= 60 * self.every_minutes
         by_steps = self.every_n_steps is not None and step % self.every_n_steps == 0
-        self._agree_on_stopping(trainer)
-        if _any_process(trainer, by_time or by_steps) or self._requested is not None:
+        due, stop = _any_process(trainer, by_time or by_steps, self._requested is not None)
+        self._agree_on_stopping(stop)
+        if due or stop:
             self.save(trainer)
         self._stop_if_requested(trainer)
 
@@ -100,7 +101,7 @@ class LatestCheckpoint(Checkpoint):
         if trainer.sanity_checking or trainer.state.fn != TrainerFn.FITTING:
             return
         self.save(trainer)
-        self._agree_on_stopping(trainer)
+        self._agree_on_stopping(*_any_process(trainer, self._requested is not None))
         self._stop_if_requested(trainer)
 
     def on_train_end(self, trainer, pl_module):
@@ -117,9 +118,9 @@ class LatestCheckpoint(Checkpoint):
         log.warning("%s: saving %s after this step, then stopping (Ctrl-C again: stop now without saving)",
                     signal.Signals(signum).name, self.path)
 
-    def _agree_on_stopping(self, trainer):
+    def _agree_on_stopping(self, any_process_asked: bool):
         """A stop asked of any process is asked of all (as SIGTERM where this one had no signal)."""
-        if _any_process(trainer, self._requested is not None) and self._requested is None:
+        if any_process_asked and self._requested is None:
             self._requested = signal.SIGTERM
 
     def _stop_if_requested(self, trainer):
@@ -197,11 +198,13 @@ def _validation_due(trainer: L.Trainer) -> bool:
     return fit_loop.epoch_loop._should_check_val_fx(fit_loop._data_fetcher)
 
 
-def _any_process(trainer: L.Trainer, decision: bool) -> bool:
-    """``decision`` of this process, or of any process of a data-parallel run (one all-reduce)."""
+def _any_process(trainer: L.Trainer, *decisions: bool) -> tuple[bool, ...]:
+    """Each of ``decisions`` of this process, or true where any process of a data-parallel run takes it (one
+    all-reduce for all of them)."""
     if trainer.world_size == 1:
-        return decision
-    return bool(trainer.strategy.reduce_boolean_decision(decision, all=False))
+        return decisions
+    votes = torch.tensor([float(d) for d in decisions], device=trainer.strategy.root_device)
+    return tuple(bool(v > 0) for v in trainer.strategy.reduce(votes, reduce_op="sum"))
 
 
 def _on_main_thread() -> bool:
