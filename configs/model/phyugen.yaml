@@ -10,6 +10,7 @@ net:
   lstm_hidden: [32]      # the residual branch's ConvLSTM layers (the last must equal 2·nf)
   action_scale_n: 2.0    # the force step plane is a_t+1 / this
   flow_scale_px: 8.0     # flows enter and leave the flow branch divided by this
+  flow_increment: false  # true: the flow branch decodes the flow's change over the force step (u' = u_t + delta)
 loss:
   _target_: usflow.losses.synthesis.SynthesisLoss
   alpha: 0.5             # Eq 5.2: image branch vs flow branch

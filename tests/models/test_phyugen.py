@@ -67,6 +67,22 @@ def test_at_initialisation_the_image_is_the_image_branch_alone():
     torch.testing.assert_close(net.step(image, flow * 3, force_step).image, step.image)
 
 
+def test_with_flow_increment_the_flow_branch_decodes_the_change_of_the_flow():
+    torch.manual_seed(0)
+    net = PhyUGen(flow_increment=True)
+    image, flow, force_step = torch.rand(2, 1, SIZE, SIZE), torch.randn(2, 2, SIZE, SIZE), torch.tensor([1.0, -2.0])
+    plane = (force_step / net.action_scale_n)[:, None, None, None].expand(2, 1, SIZE, SIZE)
+    change, _ = net.flow_branch(torch.cat([flow / net.flow_scale_px, plane], dim=1))
+    torch.testing.assert_close(net.step(image, flow, force_step).flow, flow + change * net.flow_scale_px)
+    last = net.flow_branch.decoder.blocks[-1]  # a branch that decodes no change keeps the current flow
+    torch.nn.init.zeros_(last.weight)
+    torch.nn.init.zeros_(last.bias)
+    torch.testing.assert_close(net.step(image, flow, force_step).flow, flow)
+    assert PhyUGen(**net.config).flow_increment
+    with pytest.raises(ValueError, match="flow_increment: expected true or false"):
+        PhyUGen(flow_increment="yes")
+
+
 def test_step_validates_its_inputs():
     net = _net()
     image, flow = torch.rand(2, 1, SIZE, SIZE), torch.randn(2, 2, SIZE, SIZE)
@@ -128,7 +144,8 @@ def test_observed_frames_are_read_and_the_others_predicted():
 def test_config_rebuilds_the_network():
     net = PhyUGen(nf=8, lstm_hidden=[8, 16], action_scale_n=4, flow_scale_px=2.0)
     rebuilt = PhyUGen(**net.config)
-    expected = {"nf": 8, "kernel_size": 7, "lstm_hidden": [8, 16], "action_scale_n": 4.0, "flow_scale_px": 2.0}
+    expected = {"nf": 8, "kernel_size": 7, "lstm_hidden": [8, 16], "action_scale_n": 4.0, "flow_scale_px": 2.0,
+                "flow_increment": False}
     assert net.config == expected
     rebuilt.load_state_dict(net.state_dict())
 

@@ -13,7 +13,8 @@ a constant plane concatenated to each branch's input. The physics aggregator, a 
 the flow branch's physical latent into the image branch's, ``h^p = h^p_img + C(h^p_flow − h^p_img)``. The image
 ``I'_{t+1,img}`` is decoded from ``h^p`` concatenated with the image branch's residual latent ``h^r_img``:
 ``σ(D_img(fuse([D_p,img(h^p), D_r,img(h^r_img)])))``, ``fuse`` a 1x1 convolution; the flow ``u'_{t+1}`` is the
-flow branch's own PhyDNet decoding of its latents, times ``flow_scale_px``. Each branch's recurrent state is its
+flow branch's own PhyDNet decoding of its latents, times ``flow_scale_px`` (with ``flow_increment``, that
+decoding is the flow's change over the force step: ``u'_{t+1} = u_t + Δ``). Each branch's recurrent state is its
 own (the aggregated ``h^p`` feeds the decoder only). Warping ``I_1`` by ``u'_{t+1}`` gives the second image
 estimate ``I'_{t+1,flow}`` of the thesis's Eq 5.2.
 """
@@ -64,7 +65,9 @@ class PhyUGen(nn.Module):
 
     ``nf``, ``kernel_size``, ``lstm_hidden``: each branch's :class:`PhyDNet` (``lstm_hidden[-1] == 2·nf``);
     ``action_scale_n``: newtons per unit of the action plane; ``flow_scale_px``: pixels per unit of the flow
-    branch's input and output. The defaults have 531,497 parameters; one step on a batch of 4 frames of
+    branch's input and output; ``flow_increment``: the flow branch's decoding is the flow's change over the force
+    step, ``u'_{t+1} = u_t + Δ`` (a zero decoding keeps the current flow), instead of the next flow itself (the
+    thesis's PhyDNet form, the default). The defaults have 531,497 parameters; one step on a batch of 4 frames of
     128 x 128 took about 0.2 s forward and 0.5 s forward and backward on one CPU thread (measured on a shared
     machine).
 
@@ -83,13 +86,17 @@ class PhyUGen(nn.Module):
         lstm_hidden: Sequence[int] = (32,),
         action_scale_n: float = 2.0,
         flow_scale_px: float = 8.0,
+        flow_increment: bool = False,
     ):
         super().__init__()
         self.action_scale_n = _check_positive_float(action_scale_n, "action_scale_n")
         self.flow_scale_px = _check_positive_float(flow_scale_px, "flow_scale_px")
+        if not isinstance(flow_increment, bool):
+            raise ValueError(f"flow_increment: expected true or false, got {flow_increment!r}")
+        self.flow_increment = flow_increment
         branch = {"nf": nf, "kernel_size": kernel_size, "lstm_hidden": lstm_hidden}
         self.config = {**branch, "lstm_hidden": list(lstm_hidden), "action_scale_n": self.action_scale_n,
-                       "flow_scale_px": self.flow_scale_px}  # rebuilds it (no weights)
+                       "flow_scale_px": self.flow_scale_px, "flow_increment": flow_increment}  # rebuilds it (no weights)
         self.image_branch = PhyDNet(in_channels=2, out_channels=1, **branch)
         self.flow_branch = PhyDNet(in_channels=3, out_channels=2, **branch)
         latent = 2 * nf
@@ -126,6 +133,8 @@ class PhyUGen(nn.Module):
         decoded = torch.cat([branch.physical_decoder(physical), branch.residual_decoder(residual_image)], dim=1)
         next_image = torch.sigmoid(branch.decoder(self.fuse(decoded)))
         next_flow = self.flow_branch.decode(physical_flow, residual_flow) * self.flow_scale_px
+        if self.flow_increment:
+            next_flow = flow + next_flow
         return PhyUGenStep(image=next_image, flow=next_flow, state=PhyUGenState(image=image_state, flow=flow_state))
 
     def rollout(
