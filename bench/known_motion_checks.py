@@ -58,6 +58,12 @@ def registrar_name(spec: str) -> str:
     return f"{name}, stage {stage} alone" if stage else name
 
 
+def registrar_names(specs: list[str]) -> list[str]:
+    """:func:`registrar_name` of each spec; a name that repeats (e.g. two checkpoints of one run) gets its spec."""
+    names = [registrar_name(spec) for spec in specs]
+    return [f"{name} ({spec})" if names.count(name) > 1 else name for name, spec in zip(names, specs)]
+
+
 def build(spec: str) -> torch.nn.Module:
     """A classical method by name, a registrar from its file, or stage ``K`` of a pipeline file (``FILE@K``)."""
     if spec in CLASSICAL:
@@ -107,13 +113,14 @@ def main() -> None:
     header = ["registrar", *[f"{c} (mean)" for c in CHECKS], *[f"{c} (worst)" for c in CHECKS]]
     lines = [f"Known-answer checks on {len(images)} {args.frames} frames (px).", "",
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    specs = [*args.classical, *args.checkpoints]
     nets = {}
-    for spec in [*args.classical, *args.checkpoints]:
-        net = nets[registrar_name(spec)] = build(spec)
+    for name, spec in zip(registrar_names(specs), specs):
+        net = nets[name] = build(spec)
         results = [known_motion_checks(net, image) for image in images.values()]
         means = [np.mean([r[c] for r in results]) for c in CHECKS]
         worst = [np.max([r[c] for r in results]) for c in CHECKS]
-        lines.append("| " + " | ".join([registrar_name(spec), *(f"{v:.3f}" for v in (*means, *worst))]) + " |")
+        lines.append("| " + " | ".join([name, *(f"{v:.3f}" for v in (*means, *worst))]) + " |")
         print(lines[-1], flush=True)
     if args.shift_gain:
         lines += ["", f"Reported / true motion of a constant shift (median over pixels, mean over the {len(images)} frames).", "",
