@@ -145,6 +145,29 @@ def test_training_on_the_moment_loss_alone_makes_the_filters_derivatives():
     assert moment_loss(cell).item() < initial / 100
 
 
+def test_a_phycell_trained_to_predict_diffusion_keeps_its_constrained_moments():
+    """Prediction loss plus the moment loss: the cell learns a diffusion step h' = h + 0.1·Δh (its 3 x 3 filters,
+    all 9 moments constrained, span the Laplacian) while its filters stay derivatives within 0.05."""
+    torch.manual_seed(0)
+    cell = PhyCell(input_dim=2, kernel_size=3)
+    laplacian = torch.tensor(LAPLACIAN).expand(2, 1, 3, 3)
+    optimizer = torch.optim.Adam(cell.parameters(), lr=0.1)
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, 600)
+    errors = []
+    for _ in range(600):
+        hidden = F.avg_pool2d(torch.randn(8, 2, 20, 20), 3, stride=1)  # (8, 2, 18, 18), smooth
+        target = hidden + 0.1 * F.conv2d(hidden, laplacian, padding=1, groups=2)
+        error = F.mse_loss(cell(hidden, hidden), target)  # the observation is the state itself: no correction
+        loss = error + 30.0 * moment_loss(cell)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        schedule.step()
+        errors.append(error.item())
+    assert sum(errors[-20:]) < 0.2 * sum(errors[:20])
+    assert _moment_error(cell) < 0.05
+
+
 def test_phycell_predicts_with_its_filters_and_corrects_towards_the_observation():
     torch.manual_seed(0)
     cell = PhyCell(input_dim=4)
