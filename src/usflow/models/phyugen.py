@@ -95,8 +95,9 @@ class PhyUGen(nn.Module):
             raise ValueError(f"flow_increment: expected true or false, got {flow_increment!r}")
         self.flow_increment = flow_increment
         branch = {"nf": nf, "kernel_size": kernel_size, "lstm_hidden": lstm_hidden}
-        self.config = {**branch, "lstm_hidden": list(lstm_hidden), "action_scale_n": self.action_scale_n,  # rebuilds
-                       "flow_scale_px": self.flow_scale_px, "flow_increment": flow_increment}  # it (no weights)
+        # the keyword arguments that rebuild it (no weights)
+        self.config = {**branch, "lstm_hidden": list(lstm_hidden), "action_scale_n": self.action_scale_n,
+                       "flow_scale_px": self.flow_scale_px, "flow_increment": flow_increment}
         self.image_branch = PhyDNet(in_channels=2, out_channels=1, **branch)
         self.flow_branch = PhyDNet(in_channels=3, out_channels=2, **branch)
         latent = 2 * nf
