@@ -88,7 +88,8 @@ def shift_gain(registrar, image: np.ndarray, shift_px: float, axis: str, *, marg
 
 def _unit_frame(image: np.ndarray) -> np.ndarray:
     """``image`` ``(H, W)`` (uint8, or float in [0, 1]) as float32 in [0, 1]."""
-    frame = np.asarray(image, np.float32) / (255.0 if np.asarray(image).dtype == np.uint8 else 1.0)
+    image = np.asarray(image)
+    frame = image.astype(np.float32) / (255.0 if image.dtype == np.uint8 else 1.0)
     if frame.ndim != 2:
         raise ValueError(f"image: expected one 2-D grayscale frame (H, W), got shape {frame.shape}")
     return frame

@@ -101,7 +101,8 @@ class LatestCheckpoint(Checkpoint):
         if trainer.sanity_checking or trainer.state.fn != TrainerFn.FITTING:
             return
         self.save(trainer)
-        self._agree_on_stopping(*_any_process(trainer, self._requested is not None))
+        (stop,) = _any_process(trainer, self._requested is not None)
+        self._agree_on_stopping(stop)
         self._stop_if_requested(trainer)
 
     def on_train_end(self, trainer, pl_module):
