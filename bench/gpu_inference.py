@@ -7,7 +7,8 @@ and without ``torch.compile`` and channels-last, and the EPE each reaches on fre
 Every setting registers the same ``--locations`` pairs (2 N → 10 N); latency is the median of ``--repeats``
 batch-1 calls after warm-up (CUDA synchronised), throughput pairs/s at each batch size, EPE the mean over the
 pairs of the pixels whose ground truth lies inside the reference. Under bfloat16 autocast RAFT keeps its
-correlation volume and coordinates in float32 (``usflow.models.raft``); the table gives the EPE change against
+correlation volume and coordinates in float32 (``usflow.models.raft``; the settings are those of
+``usflow.inference.InferenceRegistrar``, what ``usflow.register(..., device=, precision=)`` runs); the table gives the EPE change against
 float32. Shapes are static (one size, fixed iterations), so ``--compile`` can capture CUDA graphs
 (``mode="reduce-overhead"``).
 
@@ -22,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import time
-from contextlib import nullcontext
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +31,7 @@ import torch
 from bench_pareto import locations
 from usflow.eval.metrics import end_point_error
 from usflow.flow import flow_to_torch
+from usflow.inference import InferenceRegistrar
 from usflow.registration import load_registrar
 
 
@@ -44,28 +45,13 @@ def pairs(size: int, n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, 
 
 
 def settings(compile_too: bool) -> list[dict]:
-    """The precision / memory-layout / compilation settings compared."""
-    out = [{"name": "float32", "dtype": None, "channels_last": False, "compile": False},
-           {"name": "bf16 autocast", "dtype": torch.bfloat16, "channels_last": False, "compile": False},
-           {"name": "bf16, channels-last", "dtype": torch.bfloat16, "channels_last": True, "compile": False}]
+    """The precision / memory-layout / compilation settings compared (:class:`InferenceRegistrar`'s options)."""
+    out = [{"name": "float32", "precision": "float32", "channels_last": False, "compile": False},
+           {"name": "bf16 autocast", "precision": "bfloat16", "channels_last": False, "compile": False},
+           {"name": "bf16, channels-last", "precision": "bfloat16", "channels_last": True, "compile": False}]
     if compile_too:
-        out.append({"name": "bf16, channels-last, compiled", "dtype": torch.bfloat16, "channels_last": True, "compile": True})
+        out.append({"name": "bf16, channels-last, compiled", "precision": "bfloat16", "channels_last": True, "compile": True})
     return out
-
-
-def runner(net: torch.nn.Module, setting: dict, device: torch.device):
-    """``run(deformed, reference) -> flow`` for one setting."""
-    if setting["channels_last"]:
-        net = net.to(memory_format=torch.channels_last)
-    forward = torch.compile(net, mode="reduce-overhead") if setting["compile"] else net
-    autocast = (lambda: torch.autocast(device.type, dtype=setting["dtype"])) if setting["dtype"] else nullcontext
-
-    @torch.inference_mode()
-    def run(deformed: torch.Tensor, reference: torch.Tensor) -> torch.Tensor:
-        with autocast():
-            return forward(deformed, reference).float()
-
-    return run
 
 
 def timed(run, deformed, reference, device: torch.device, repeats: int) -> float:
@@ -109,8 +95,8 @@ def main() -> None:
              + " | EPE px | EPE change | peak GPU MiB |", "|---|---|" + "---|" * len(args.batches) + "---|---|---|"]
     reference_epe = None
     for setting in settings(args.compile):
-        net = load_registrar(args.weights, num_iters=args.iters).to(device)
-        run = runner(net, setting, device)
+        run = InferenceRegistrar(load_registrar(args.weights, num_iters=args.iters), device=device,
+                                 **{key: value for key, value in setting.items() if key != "name"})
         if device.type == "cuda":
             torch.cuda.reset_peak_memory_stats(device)
         d, r = deformed.to(device), reference.to(device)

@@ -17,6 +17,7 @@ from usflow.baselines import DISRegistrar, FarnebackRegistrar, IdentityRegistrar
 from usflow.baselines.base import Registrar
 from usflow.baselines.demons import DemonsRegistrar
 from usflow.flow import flow_to_numpy, flow_to_torch
+from usflow.inference import InferenceRegistrar, checked_device
 from usflow.models.flownet import FlowNetRegistrar
 from usflow.models.raft import RAFTRegistrar
 from usflow.result_files import write_atomic
@@ -36,6 +37,8 @@ def register(
     num_iters: int | None = None,
     flow_init: np.ndarray | None = None,
     stop_below_px: float | None = None,
+    device: str = "cpu",
+    precision: str = "float32",
 ) -> np.ndarray:
     """Flow ``(H, W, 2)`` float32 with ``deformed(x) ≈ reference(x + flow(x))``.
 
@@ -50,7 +53,9 @@ def register(
     (``None``: as trained), and with ``stop_below_px`` adaptive: at most ``num_iters``, stopping once an update
     moves the flow by less than that many px on average (video tracking from a warm start needs few);
     ``flow_init`` (a warm start, ``(H, W, 2)``, e.g. the previous frame's flow) applies to every method but
-    "identity".
+    "identity". ``device``: where the network runs ("cpu", "cuda"; classical steps run on the CPU); ``precision``:
+    "float32", or "bfloat16" / "float16" autocast (RAFT's correlation stays in float32; for GPUs). The prepared
+    registrar (:class:`usflow.inference.InferenceRegistrar`) is kept for later calls with the same settings.
     """
     return _register(
         as_unit_float(reference, "reference", batch=False)[None],
@@ -61,6 +66,8 @@ def register(
         num_iters=num_iters,
         flow_init=None if flow_init is None else np.asarray(flow_init)[None],
         stop_below_px=stop_below_px,
+        device=device,
+        precision=precision,
     )[0]
 
 
@@ -73,11 +80,15 @@ def register_batch(
     flow_init: np.ndarray | None = None,
     batch_size: int = 8,
     stop_below_px: float | None = None,
+    device: str = "cpu",
+    precision: str = "float32",
 ) -> np.ndarray:
-    """Many pairs at once: ``(N, H, W)`` arrays → ``(N, H, W, 2)`` flows (``flow_init`` ``(N, H, W, 2)``)."""
+    """Many pairs at once: ``(N, H, W)`` arrays → ``(N, H, W, 2)`` flows (``flow_init`` ``(N, H, W, 2)``), in
+    batches of ``batch_size``; the other arguments as in :func:`register`."""
     return _register(as_unit_float(references, "references"), as_unit_float(deformeds, "deformeds"),
                      batch=True, method=method, checkpoint=checkpoint, num_iters=num_iters,
-                     flow_init=flow_init, batch_size=batch_size, stop_below_px=stop_below_px)
+                     flow_init=flow_init, batch_size=batch_size, stop_below_px=stop_below_px,
+                     device=device, precision=precision)
 
 
 def _register(
@@ -91,6 +102,8 @@ def _register(
     flow_init: np.ndarray | None,
     batch_size: int = 8,
     stop_below_px: float | None = None,
+    device: str = "cpu",
+    precision: str = "float32",
 ) -> np.ndarray:
     """:func:`register_batch` of images already through :func:`as_unit_float` (float32 ``(N, H, W)``); ``batch``:
     whether they came from :func:`register_batch` (errors name its arguments) or are one pair of :func:`register`."""
@@ -113,16 +126,20 @@ def _register(
                              "or infinite value(s)")
         if method == "identity":
             raise ValueError("flow_init: method='identity' takes no warm start")
-    net = registrar_for(method, checkpoint, num_iters, stop_below_px)
+    run = _prepared(registrar_for(method, checkpoint, num_iters, stop_below_px), str(checked_device(device)), precision)
     out = []
-    with torch.no_grad():
-        for start in range(0, len(ref), batch_size):
-            sl = slice(start, start + batch_size)
-            d = torch.from_numpy(dfm[sl])[:, None]
-            r = torch.from_numpy(ref[sl])[:, None]
-            flow = net(d, r, flow_init=flow_to_torch(init[sl])) if init is not None else net(d, r)
-            out.append(flow_to_numpy(flow))
+    for start in range(0, len(ref), batch_size):
+        sl = slice(start, start + batch_size)
+        d = torch.from_numpy(dfm[sl])[:, None]
+        r = torch.from_numpy(ref[sl])[:, None]
+        out.append(flow_to_numpy(run(d, r, None if init is None else flow_to_torch(init[sl]))))
     return np.concatenate(out).astype(np.float32)
+
+
+@lru_cache(maxsize=8)
+def _prepared(net: Registrar, device: str, precision: str) -> InferenceRegistrar:
+    """One :class:`InferenceRegistrar` per registrar :func:`registrar_for` keeps, device and precision."""
+    return InferenceRegistrar(net, device=device, precision=precision)
 
 
 def registrar_for(method: str, checkpoint: str | None = None, num_iters: int | None = None,

@@ -41,6 +41,10 @@ class PairwiseRegistrar(Registrar):
         """``(H, W)`` uint8 images (and an optional ``(H, W, 2)`` warm start) → ``(H, W, 2)`` float32 flow,
         ``deformed(x) ≈ reference(x + flow(x))``."""
 
+    def __deepcopy__(self, memo: dict) -> "PairwiseRegistrar":
+        """A new registrar of the same ``config``: it holds no learned state, and OpenCV's objects cannot be copied."""
+        return type(self)(**self.config)
+
     @torch.no_grad()
     def forward(self, deformed: torch.Tensor, reference: torch.Tensor, flow_init: torch.Tensor | None = None) -> torch.Tensor:
         check_pair_batch(deformed, reference)
