@@ -1,5 +1,7 @@
 """Known-motion pairs: zero, shifts and smooth warps of a training image, with the flow that made them."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
@@ -80,3 +82,16 @@ def test_datamodule_adds_known_motion_to_training_batches_only(tiny_dataset):
     assert not set(KEYS) & set(next(iter(dm.val_dataloader())))
     assert dm.known_motion.p_zero == 0.5
     assert not set(KEYS) & set(next(iter(RegistrationDataModule(str(tiny_dataset), batch_size=2, train_crop=48).train_dataloader())))
+
+
+def test_a_fluid_region_darkens_a_large_part_of_the_image_and_moves_with_it():
+    image = _image(size=96, seed=4) * 0.5 + 0.5  # tissue: no pixel darker than 0.5
+    with_fluid = KnownMotion(p_zero=0.0, p_shift=1.0, shift_px=3.0, noise=0.0, warps={"decorrelation": 0.0}, p_fluid=1.0)
+    pair = known_motion_pair(image, np.random.default_rng(5), with_fluid)
+    dark = pair["reference"] < 0.25
+    assert 0.02 < dark.mean() < 0.9  # a region, not the whole image: semi-axes of 15-50 % of the sides
+    np.testing.assert_allclose(pair["deformed"], warp(pair["reference"], pair["flow"]), atol=1e-5)  # it moved with the image
+    without = known_motion_pair(image, np.random.default_rng(5), replace(with_fluid, p_fluid=0.0))
+    assert (without["reference"] >= 0.5).all()  # p_fluid=0: no dark region
+    with pytest.raises(ValueError, match=r"p_fluid: expected a probability in \[0, 1\], got 1.5"):
+        KnownMotion(p_fluid=1.5)

@@ -11,7 +11,10 @@ reference image alone:
 
 ``v`` is zero (probability ``p_zero``: two noisy copies of one frame), a constant sub-pixel shift
 (``p_shift``, each axis uniform in ±``shift_px``), or else a random smooth deformation
-(:func:`usflow.data.synthetic.random_smooth_flow` with ``warps``, its speckle partly re-drawn). ``v`` is known by
+(:func:`usflow.data.synthetic.random_smooth_flow` with ``warps``, its speckle partly re-drawn). With probability
+``p_fluid`` (0 unless asked) the image first gets one large anechoic region (:func:`with_fluid_region`): clinical
+frames often hold fluid (bladder, cysts, vessels in long axis) where the two images share nothing but independent
+noise, so ``v`` there can only come from the tissue around it — and is zero between two copies of a frame. ``v`` is known by
 construction — it is not the simulator's ground truth, and the same pairs can be made from real scans. The
 loss (:class:`usflow.losses.registration.UnsupervisedRegistrationLoss`, ``known_motion_weight``) asks the network
 for ``v``: a flow that depends on what moved, not on the anatomy.
@@ -25,9 +28,12 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from usflow.data.synthetic import WarpDistribution, decorrelate_speckle, pair_tensors, random_smooth_flow
+from scipy.ndimage import gaussian_filter
+
+from usflow.data.synthetic import WarpDistribution, decorrelate_speckle, pair_tensors, random_ellipse, random_smooth_flow
 from usflow.flow import source_inside, warp
 
+FLUID_SEMI_AXES = (0.15, 0.5)  # a fluid region's semi-axes, fractions of the image's sides
 KEYS = ("known_reference", "known_deformed", "known_flow", "known_valid")
 
 # small smooth deformations of a training crop: the photometric loss covers the large compressions
@@ -39,17 +45,21 @@ SMALL_WARPS = WarpDistribution(scale_x=0.05, scale_y=0.1, rotation_deg=2.0, tran
 class KnownMotion:
     """How the known motion ``v`` is drawn (module docstring); ``noise``: the largest std of the independent
     Gaussian noise added to each image, in [0, 1] grey units (0.01 ≈ 2.5 of 255 levels); ``warps``: a
-    :class:`WarpDistribution`, or a dict of the settings that differ from :data:`SMALL_WARPS`."""
+    :class:`WarpDistribution`, or a dict of the settings that differ from :data:`SMALL_WARPS`; ``p_fluid``: how
+    often the image gets a large anechoic region before it is moved (:func:`with_fluid_region`)."""
 
     p_zero: float = 0.25
     p_shift: float = 0.25
     shift_px: float = 4.0
     noise: float = 0.01
     warps: WarpDistribution = field(default_factory=lambda: SMALL_WARPS)
+    p_fluid: float = 0.0
 
     def __post_init__(self):
         if min(self.p_zero, self.p_shift) < 0 or self.p_zero + self.p_shift > 1:
             raise ValueError(f"p_zero, p_shift: expected probabilities summing to <= 1, got {self.p_zero}, {self.p_shift}")
+        if not 0.0 <= self.p_fluid <= 1.0:
+            raise ValueError(f"p_fluid: expected a probability in [0, 1], got {self.p_fluid}")
         if self.shift_px < 0 or self.noise < 0:
             raise ValueError(f"shift_px, noise: expected >= 0, got {self.shift_px}, {self.noise}")
         if isinstance(self.warps, dict):  # settings given in a config change SMALL_WARPS, the rest stay
@@ -60,6 +70,8 @@ def known_motion_pair(image: np.ndarray, rng: np.random.Generator, motion: Known
     """One pair from an ``(H, W)`` float image in [0, 1]: ``reference``, ``deformed`` ``(H, W)``, ``flow``
     ``(H, W, 2)`` (``v``, project convention) and ``valid`` ``(H, W)`` bool."""
     h, w = image.shape
+    if motion.p_fluid > 0 and rng.uniform() < motion.p_fluid:  # no draw at 0: earlier pairs unchanged
+        image = with_fluid_region(image, rng)
     draw = rng.uniform()
     if draw < motion.p_zero:
         flow = np.zeros((h, w, 2), np.float32)
@@ -75,6 +87,15 @@ def known_motion_pair(image: np.ndarray, rng: np.random.Generator, motion: Known
         return np.clip(a + rng.normal(0.0, rng.uniform(0.0, motion.noise), size=a.shape), 0.0, 1.0).astype(np.float32)
 
     return {"reference": noisy(image), "deformed": noisy(deformed), "flow": flow, "valid": source_inside(flow)}
+
+
+def with_fluid_region(image: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """``image`` ``(H, W)`` in [0, 1] (log-compressed B-mode) with one large random ellipse made anechoic: its
+    grey levels lowered by ``U(0.5, 1)`` (30–65 dB of a 60 dB display), clipped at 0, the edge blurred by the
+    point-spread function's scale (σ 1.5 px). Speckle brighter than the drop stays faintly visible inside."""
+    h, w = image.shape
+    region = gaussian_filter(random_ellipse(h, w, rng, FLUID_SEMI_AXES).astype(np.float32), 1.5)
+    return np.clip(image - rng.uniform(0.5, 1.0) * region, 0.0, 1.0).astype(np.float32)
 
 
 class KnownMotionDataset(Dataset):

@@ -143,6 +143,15 @@ class SyntheticWarpDataset(Dataset):
         return item
 
 
+def random_ellipse(height: int, width: int, rng: np.random.Generator, semi_axes: tuple[float, float]) -> np.ndarray:
+    """``(height, width)`` bool: inside an ellipse centred anywhere in the image, axis-aligned, its semi-axes each a
+    fraction ``U(*semi_axes)`` of the image's side along it."""
+    ys, xs = np.mgrid[0:height, 0:width].astype(np.float64)
+    cy, cx = rng.uniform(0, 1, size=2) * (height, width)
+    ry, rx = rng.uniform(*semi_axes, size=2) * (height, width)
+    return ((ys - cy) / ry) ** 2 + ((xs - cx) / rx) ** 2 < 1
+
+
 def pair_tensors(reference: np.ndarray, deformed: np.ndarray, flow: np.ndarray, valid: np.ndarray | None = None) -> dict:
     """A pair with a known flow as a training item: ``reference``, ``deformed`` ``(H, W)`` → ``(1, H, W)``
     tensors, ``flow`` ``(H, W, 2)`` → ``(2, H, W)``, ``valid`` ``(H, W)`` bool (``None``: the pixels whose source

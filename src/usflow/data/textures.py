@@ -32,8 +32,8 @@ from scipy.ndimage import gaussian_filter
 from scipy.signal import fftconvolve
 from torch.utils.data import Dataset
 
-from usflow.data.known_motion import KnownMotion, as_known_motion, known_motion_pair
-from usflow.data.synthetic import WarpDistribution, pair_tensors
+from usflow.data.known_motion import FLUID_SEMI_AXES, KnownMotion, as_known_motion, known_motion_pair
+from usflow.data.synthetic import WarpDistribution, pair_tensors, random_ellipse
 
 # the motion of pre-training pairs (px of a 160 px texture): identical frames and sub-pixel shifts as often
 # as the known-answer checks ask, smooth warps from sub-pixel to about 30 px for the rest
@@ -96,11 +96,7 @@ def _check_fluid_probability(fluid_probability: float) -> None:
 
 def _fluid_region(size: int, rng: np.random.Generator) -> np.ndarray:
     """Echogenicity factor ``(size, size)``: 1, and ×0.003–0.03 inside one large random ellipse (anechoic fluid)."""
-    ys, xs = np.mgrid[0:size, 0:size].astype(np.float64)
-    cy, cx = rng.uniform(0, size, size=2)
-    ry, rx = rng.uniform(0.15, 0.5, size=2) * size
-    inside = ((ys - cy) / ry) ** 2 + ((xs - cx) / rx) ** 2 < 1
-    return np.where(inside, rng.uniform(0.003, 0.03), 1.0)
+    return np.where(random_ellipse(size, size, rng, FLUID_SEMI_AXES), rng.uniform(0.003, 0.03), 1.0)
 
 
 def _point_spread(rng: np.random.Generator) -> np.ndarray:
