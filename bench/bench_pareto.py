@@ -4,11 +4,12 @@ figure; U-RAFT's FLOP rate against this machine's matrix-multiply rate.
 
     .venv/bin/python bench/bench_pareto.py [--sizes 128 256 512] [--locations 6] [--threads 2] [--out DIR]
         [--uraft weights/uraft.pt] [--pipeline weights/uraft_dis_vr_chain.pt] [--iters 4 6 12] [--stop-below 0.05]
-        [--skip demons ...]
+        [--large-iters 4 6 12] [--skip demons ...]
 
 Rows: identity, Farneback, DIS and Demons at their defaults; U-RAFT alone at each ``--iters`` count, from zero and
 warm-started from its own flow of the previous frame (8 N: how a video is tracked), and warm-started with adaptive
-iterations (``--stop-below`` px, not tuned); the pipeline file. Latency: the median over the locations of one
+iterations (``--stop-below`` px, not tuned); the pipeline file; raft_large at each ``--large-iters`` count, **timing
+only** (no raft_large is trained by U-RAFT's recipe: untrained weights, its EPE is not reported). Latency: the median over the locations of one
 ``usflow.register`` call (conversion, padding, every stage; the network built once and reused, as ``register``
 does). Throughput: ``usflow.register_batch`` over all the locations at once. Peak memory: the process's resident
 memory sampled during the method's calls (it includes what earlier rows left allocated). EPE: mean over the pixels
@@ -19,6 +20,7 @@ and compare ratios to DIS, which are measured in the same run.
 from __future__ import annotations
 
 import argparse
+import tempfile
 import threading
 import time
 from dataclasses import dataclass, field
@@ -37,7 +39,8 @@ import usflow  # noqa: E402
 from usflow.data.generate import fresh_test_seeds  # noqa: E402
 from usflow.flow import flow_to_torch  # noqa: E402
 from usflow.eval.metrics import end_point_error  # noqa: E402
-from usflow.registration import registrar_for  # noqa: E402
+from usflow.models.raft import RAFTRegistrar  # noqa: E402
+from usflow.registration import registrar_for, save_registrar  # noqa: E402
 from usflow.result_files import save_figure, write_csv_atomic, write_text_atomic  # noqa: E402
 from usflow.sim import PhantomConfig, PhantomScene  # noqa: E402
 
@@ -67,6 +70,7 @@ class Row:
     kwargs: dict = field(default_factory=dict)
     iterations: str = ""
     warm_start: bool = False
+    timing_only: bool = False  # an untrained network: its EPE means nothing
 
 
 def locations(size: int, n: int) -> list[Location]:
@@ -79,7 +83,8 @@ def locations(size: int, n: int) -> list[Location]:
     return out
 
 
-def rows(args) -> list[Row]:
+def rows(args, large_weights: str | None = None) -> list[Row]:
+    """The rows to measure; ``large_weights``: an untrained raft_large weights file for the timing-only rows."""
     out = [Row(m, m) for m in CLASSICAL if m not in args.skip]
     uraft = {"checkpoint": args.uraft}
     for k in args.iters:
@@ -90,6 +95,9 @@ def rows(args) -> list[Row]:
                    {**uraft, "num_iters": top, "stop_below_px": args.stop_below}, f"≤{top}", warm_start=True))
     if args.pipeline and "pipeline" not in args.skip:
         out.append(Row(f"pipeline {Path(args.pipeline).stem}", "pipeline", {"checkpoint": args.pipeline}, "as trained"))
+    for k in args.large_iters if large_weights else []:
+        out.append(Row(f"raft_large, untrained ({k} it, timing only)", "uraft", {"checkpoint": large_weights, "num_iters": k},
+                       str(k), timing_only=True))
     return out
 
 
@@ -137,7 +145,8 @@ def measure(row: Row, data: list[Location]) -> dict:
         batch_s = time.perf_counter() - begin
     return {"method": row.name, "iterations": row.iterations, "warm_start": row.warm_start,
             "ms_per_pair": float(np.median(times)), "pairs_per_s": len(data) / batch_s,
-            "peak_rss_mib": memory.peak, "epe_px": float(np.mean(epes)), "epe_std_px": float(np.std(epes))}
+            "peak_rss_mib": memory.peak, **({"epe_px": float("nan"), "epe_std_px": float("nan")} if row.timing_only else
+                                            {"epe_px": float(np.mean(epes)), "epe_std_px": float(np.std(epes))})}
 
 
 def matmul_gflops(threads: int, n: int = 1024, repeats: int = 10) -> float:
@@ -164,10 +173,11 @@ def uraft_flops(checkpoint: str, size: int, iterations: int) -> float:
 
 
 def pareto_figure(results: list[dict], path: Path) -> Path:
-    """EPE against ms per pair (log scale), one colour per size, the Pareto front of each size drawn."""
+    """EPE against ms per pair (log scale), one colour per size, the Pareto front of each size drawn (timing-only
+    rows left out)."""
     fig, ax = plt.subplots(figsize=(8, 5.5))
     for size, colour in zip(sorted({r["size"] for r in results}), ("tab:blue", "tab:orange", "tab:green", "tab:red")):
-        mine = sorted((r for r in results if r["size"] == size), key=lambda r: r["ms_per_pair"])
+        mine = sorted((r for r in results if r["size"] == size and np.isfinite(r["epe_px"])), key=lambda r: r["ms_per_pair"])
         ax.scatter([r["ms_per_pair"] for r in mine], [r["epe_px"] for r in mine], color=colour, label=f"{size} px")
         for r in mine:
             ax.annotate(r["method"], (r["ms_per_pair"], r["epe_px"]), fontsize=6, xytext=(3, 2), textcoords="offset points")
@@ -191,8 +201,20 @@ def table(results: list[dict]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for r in results:
         lines.append(f"| {r['size']} | {r['method']} | {r['ms_per_pair']:.1f} | {r['x_dis']:.2f} | "
-                     f"{r['pairs_per_s']:.2f} | {r['peak_rss_mib']:.0f} | {r['epe_px']:.2f} ± {r['epe_std_px']:.2f} |")
+                     f"{r['pairs_per_s']:.2f} | {r['peak_rss_mib']:.0f} | {_epe(r)} |")
     return "\n".join(lines) + "\n"
+
+
+def _epe(result: dict) -> str:
+    if not np.isfinite(result["epe_px"]):
+        return "timing only"
+    return f"{result['epe_px']:.2f} ± {result['epe_std_px']:.2f}"
+
+
+def untrained_large(folder: Path) -> str:
+    """An untrained raft_large weights file in ``folder`` (seeded, so every run times the same network)."""
+    torch.manual_seed(0)
+    return str(save_registrar(RAFTRegistrar(variant="raft_large"), folder / "raft_large_untrained.pt"))
 
 
 def main() -> None:
@@ -204,6 +226,8 @@ def main() -> None:
     parser.add_argument("--pipeline", default="weights/uraft_dis_vr_chain.pt", help="a pipeline file ('' for none)")
     parser.add_argument("--iters", nargs="+", type=int, default=[4, 6, 12], metavar="K")
     parser.add_argument("--stop-below", type=float, default=0.05, help="adaptive iterations' tolerance, px")
+    parser.add_argument("--large-iters", nargs="*", type=int, default=[4, 6, 12], metavar="K",
+                        help="raft_large (untrained) timing rows at these iteration counts (none: no rows)")
     parser.add_argument("--skip", nargs="*", default=[], choices=[*CLASSICAL, "pipeline"])
     parser.add_argument("--out", default="outputs/bench_pareto", help="a new folder for the table, CSV and figure")
     args = parser.parse_args()
@@ -216,16 +240,19 @@ def main() -> None:
     cv2.setNumThreads(args.threads)
     out = Path(args.out)
     results = []
+    scratch = tempfile.TemporaryDirectory()
+    measured = rows(args, untrained_large(Path(scratch.name)) if args.large_iters else None)
     for size in args.sizes:
         data = locations(size, args.locations)
-        for row in rows(args):
+        for row in measured:
             result = {"size": size, **measure(row, data)}
             results.append(result)
-            print(f"{size} px  {row.name}: {result['ms_per_pair']:.1f} ms, EPE {result['epe_px']:.2f} px", flush=True)
+            print(f"{size} px  {row.name}: {result['ms_per_pair']:.1f} ms, EPE {_epe(result)} px", flush=True)
         dis = next(r["ms_per_pair"] for r in results if r["size"] == size and r["method"] == "dis")
         for r in results:
             if r["size"] == size:
                 r["x_dis"] = r["ms_per_pair"] / dis
+    scratch.cleanup()
     gflops = matmul_gflops(args.threads)
     size, top = 256 if 256 in args.sizes else args.sizes[0], max(args.iters)
     flops = uraft_flops(args.uraft, size, top)

@@ -16,7 +16,7 @@ from scipy.ndimage import gaussian_filter
 from usflow.data.format import DatasetInfo, write_dataset_info, write_sequence
 from usflow.eval.known_motion import smooth_warp
 from usflow.flow import warp
-from usflow.registration import registrar_record
+from usflow.registration import save_registrar as write_registrar
 
 BENCH = Path(__file__).resolve().parents[1] / "bench"
 REPO_DATA = BENCH.parent / "data"
@@ -33,10 +33,8 @@ TINY_FORCES = [2.0, 4.0, 6.0, 8.0, 10.0, 12.0]
 
 
 def save_registrar(net: torch.nn.Module, path) -> str:
-    """A registrar ``net`` (with its ``config``) as a usflow weights file (what ``export_weights`` writes)."""
-    state_dict = {f"net.{k}": v for k, v in net.state_dict().items()}
-    torch.save({"registrar": registrar_record(net), "state_dict": state_dict}, path)
-    return str(path)
+    """A registrar ``net`` (with its ``config``) as a usflow weights file (:func:`usflow.registration.save_registrar`)."""
+    return str(write_registrar(net, path))
 
 
 def smooth_field(size: int, rng: np.random.Generator, amplitude: float) -> np.ndarray:

@@ -14,17 +14,20 @@ def test_the_side_by_side_benchmark_writes_its_table_csv_and_figure(monkeypatch,
     run = bench_script("bench_pareto", monkeypatch)
     out = tmp_path / "pareto"
     run("--sizes", "64", "--locations", "2", "--threads", "1", "--iters", "1", "2", "--skip", "demons",
-        "--pipeline", "", "--uraft", str(WEIGHTS), "--out", str(out))
+        "--pipeline", "", "--uraft", str(WEIGHTS), "--large-iters", "1", "--out", str(out))
     with open(out / "pareto.csv") as fh:
         rows = list(csv.DictReader(fh))
     names = [r["method"] for r in rows]
     assert names == ["identity", "farneback", "dis", "uraft (1 it)", "uraft (1 it, warm)", "uraft (2 it)",
-                     "uraft (2 it, warm)", "uraft (≤2 it, warm, stop < 0.05 px)"]
+                     "uraft (2 it, warm)", "uraft (≤2 it, warm, stop < 0.05 px)", "raft_large, untrained (1 it, timing only)"]
     by_name = {r["method"]: r for r in rows}
     assert float(by_name["dis"]["x_dis"]) == 1.0 and all(float(r["ms_per_pair"]) > 0 for r in rows)
     assert float(by_name["identity"]["epe_px"]) > float(by_name["dis"]["epe_px"])  # registration beats no motion
     assert by_name["uraft (1 it, warm)"]["warm_start"] == "True"
+    large = by_name["raft_large, untrained (1 it, timing only)"]
+    assert large["epe_px"] == "nan" and float(large["ms_per_pair"]) > float(by_name["uraft (1 it)"]["ms_per_pair"])
     text = (out / "pareto.md").read_text()
+    assert "| timing only |" in text
     assert "GFLOP per pair" in text and "% of it" in text
     assert (out / "registration_pareto.png").read_bytes()[:4] == b"\x89PNG"
     with pytest.raises(SystemExit):

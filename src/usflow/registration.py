@@ -208,6 +208,18 @@ def export_weights(checkpoint: str | Path, out_path: str | Path, name: str | Non
     return write_atomic(out_path, lambda partial: torch.save(slim, partial))
 
 
+def save_registrar(net: Registrar, out_path: str | Path, name: str | None = None) -> Path:
+    """Write a registrar built in Python (trained or not, e.g. a pipeline of classical stages) as a weights file that
+    :func:`register` and :func:`load_registrar` read, named ``name`` in tables (default: the file's stem). Written
+    atomically; refuses to overwrite."""
+    out_path = Path(out_path)
+    if out_path.exists():
+        raise FileExistsError(f"out_path={out_path}: exists; choose a new file name")
+    weights = {"registrar": registrar_record(net), "state_dict": {f"net.{k}": v for k, v in net.state_dict().items()},
+               "hyper_parameters": {"name": name or out_path.stem}}
+    return write_atomic(out_path, lambda partial: torch.save(weights, partial))
+
+
 def registrar_record(net: Registrar) -> dict:
     """How to rebuild ``net`` (its class and its ``config``), as checkpoints record it for :func:`load_registrar`."""
     return {"target": class_target(type(net)), "kwargs": getattr(net, "config", {})}
