@@ -79,6 +79,18 @@ def test_raft_fixed_frame_encoded_once_gives_the_pairwise_flows(fixed_role):
             np.testing.assert_allclose(stream(frame), expected, atol=1e-4)
 
 
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a GPU: a network moved there tracks there")
+def test_a_network_on_a_gpu_tracks_on_it():
+    from usflow.models.raft import RAFTRegistrar
+
+    torch.manual_seed(0)
+    net = RAFTRegistrar(num_iters=2).eval()
+    frames = _video(3)
+    on_cpu = register_sequence(frames, registrar=net)
+    on_gpu = register_sequence(frames, registrar=net.cuda())
+    np.testing.assert_allclose(on_gpu, on_cpu, atol=1e-3)
+
+
 def test_reset_forgets_the_previous_flow():
     rec = _Recorder()
     stream = StreamingRegistrar(rec, _video(1)[0])

@@ -38,7 +38,8 @@ class StreamingRegistrar:
     direction); "deformed" — flows with ``fixed(x) ≈ frame(x + u(x))``, so ``warp(frame, u) ≈ fixed``: motion
     compensation onto the fixed frame. ``warm_start``: each frame starts from the flow of the frame before it
     (registrars that take a ``flow_init``; the first frame starts from zero). A registrar with ``encode`` (RAFT)
-    encodes the fixed frame once. :meth:`reset` starts again without rebuilding the registrar.
+    encodes the fixed frame once. :meth:`reset` starts again without rebuilding the registrar. Frames go to the
+    device of the registrar's parameters (a network moved to a GPU tracks there); flows come back as numpy.
     """
 
     def __init__(self, registrar: Registrar, fixed: np.ndarray, *, fixed_role: str = "reference", warm_start: bool = True):
@@ -47,6 +48,7 @@ class StreamingRegistrar:
         if warm_start and not takes_warm_start(registrar):
             raise ValueError(f"warm_start: {type(registrar).__name__} takes no flow_init; use warm_start=False")
         self.registrar = registrar.eval()
+        self.device = next(registrar.parameters(), torch.empty(0)).device
         self.fixed_role = fixed_role
         self.warm_start = warm_start
         self.reset(fixed)
@@ -54,7 +56,7 @@ class StreamingRegistrar:
     def reset(self, fixed: np.ndarray | None = None) -> None:
         """Forget the previous flow; with ``fixed``, register to that frame from now on."""
         if fixed is not None:
-            self._fixed = image_batch(fixed, "fixed")
+            self._fixed = image_batch(fixed, "fixed").to(self.device)
             encode = getattr(self.registrar, "encode", None)
             with torch.no_grad():
                 self._features = encode(self._fixed) if encode is not None else None
@@ -62,7 +64,7 @@ class StreamingRegistrar:
 
     @torch.no_grad()
     def __call__(self, frame: np.ndarray) -> np.ndarray:
-        moving = image_batch(frame, "frame")
+        moving = image_batch(frame, "frame").to(self.device)
         if moving.shape != self._fixed.shape:
             raise ValueError(f"frame: expected the fixed frame's shape {tuple(self._fixed.shape[-2:])}, "
                              f"got {tuple(moving.shape[-2:])}")
