@@ -126,7 +126,9 @@ def _register(
                              "or infinite value(s)")
         if method == "identity":
             raise ValueError("flow_init: method='identity' takes no warm start")
-    run = _prepared(registrar_for(method, checkpoint, num_iters, stop_below_px), str(checked_device(device)), precision)
+    net, device = registrar_for(method, checkpoint, num_iters, stop_below_px), str(checked_device(device))
+    # a classical registrar is new on every call (nothing to keep); a network's prepared copy is kept
+    run = InferenceRegistrar(net, device=device, precision=precision) if method in CLASSICAL else _prepared(net, device, precision)
     out = []
     for start in range(0, len(ref), batch_size):
         sl = slice(start, start + batch_size)
@@ -138,7 +140,7 @@ def _register(
 
 @lru_cache(maxsize=8)
 def _prepared(net: Registrar, device: str, precision: str) -> InferenceRegistrar:
-    """One :class:`InferenceRegistrar` per registrar :func:`registrar_for` keeps, device and precision."""
+    """One :class:`InferenceRegistrar` per network :func:`registrar_for` keeps, device and precision."""
     return InferenceRegistrar(net, device=device, precision=precision)
 
 
