@@ -163,13 +163,21 @@ def _timed(fn) -> float:
     return time.perf_counter() - begin
 
 
-def uraft_flops(checkpoint: str, size: int, iterations: int) -> float:
-    """FLOPs of one U-RAFT registration of a ``size``² pair (torch's FLOP counter: convolutions and matmuls)."""
+# the parts of RAFT whose FLOPs are reported (torchvision's module names under RAFTRegistrar.raft)
+RAFT_PARTS = {"feature encoder": "feature_encoder", "context encoder": "context_encoder",
+              "update block": "update_block", "of which the ConvGRU": "update_block.recurrent_block"}
+
+
+def uraft_flops(checkpoint: str, size: int, iterations: int) -> tuple[float, dict[str, float]]:
+    """FLOPs of one U-RAFT registration of a ``size``² pair (torch's FLOP counter: convolutions and matmuls), and
+    those of each of :data:`RAFT_PARTS`."""
     net = registrar_for("uraft", checkpoint, iterations)
     image = torch.rand(1, 1, size, size)
-    with torch.no_grad(), FlopCounterMode(display=False) as counter:
+    with torch.no_grad(), FlopCounterMode(display=False, depth=4) as counter:
         net(image, image)
-    return float(counter.get_total_flops())
+    per_module = {name: sum(counts.values()) for name, counts in counter.get_flop_counts().items()}
+    parts = {part: float(per_module.get(f"RAFTRegistrar.raft.{module}", 0)) for part, module in RAFT_PARTS.items()}
+    return float(counter.get_total_flops()), parts
 
 
 def pareto_figure(results: list[dict], path: Path) -> Path:
@@ -255,11 +263,13 @@ def main() -> None:
     scratch.cleanup()
     gflops = matmul_gflops(args.threads)
     size, top = 256 if 256 in args.sizes else args.sizes[0], max(args.iters)
-    flops = uraft_flops(args.uraft, size, top)
+    flops, parts = uraft_flops(args.uraft, size, top)
     ms = next(r["ms_per_pair"] for r in results if r["size"] == size and r["method"] == f"uraft ({top} it)")
     efficiency = (f"U-RAFT ({top} iterations, {size} px): {flops / 1e9:.2f} GFLOP per pair in {ms:.1f} ms = "
                   f"{flops / ms / 1e6:.2f} GFLOP/s; float32 matmul here: {gflops:.1f} GFLOP/s "
-                  f"({100 * flops / ms / 1e6 / gflops:.1f} % of it)")
+                  f"({100 * flops / ms / 1e6 / gflops:.1f} % of it); at that rate the FLOPs alone take "
+                  f"{flops / gflops / 1e6:.1f} ms. GFLOP by part: "
+                  + ", ".join(f"{part} {value / 1e9:.2f}" for part, value in parts.items()))
     text = (f"{args.locations} fresh locations, 2 N → 10 N, {args.threads} thread(s)\n\n{table(results)}\n{efficiency}\n")
     write_text_atomic(out / "pareto.md", text)
     write_csv_atomic(out / "pareto.csv", COLUMNS, [[r[c] for c in COLUMNS] for r in results])

@@ -29,6 +29,9 @@ def test_the_side_by_side_benchmark_writes_its_table_csv_and_figure(monkeypatch,
     text = (out / "pareto.md").read_text()
     assert "| timing only |" in text
     assert "GFLOP per pair" in text and "% of it" in text
+    by_part = dict(part.rsplit(" ", 1) for part in text.split("GFLOP by part: ")[1].splitlines()[0].split(", "))
+    assert set(by_part) == {"feature encoder", "context encoder", "update block", "of which the ConvGRU"}
+    assert 0 < float(by_part["of which the ConvGRU"]) < float(by_part["update block"])
     assert (out / "registration_pareto.png").read_bytes()[:4] == b"\x89PNG"
     with pytest.raises(SystemExit):
         run("--skip", "dis", "--out", str(tmp_path / "x"))
