@@ -72,5 +72,6 @@ class InferenceRegistrar:
         check_flow_init(flow_init, deformed)
         extra = {} if flow_init is None else {"flow_init": flow_init.to(self.device, torch.float32)}
         with torch.inference_mode(), self._autocast():
-            flow = self._forward(deformed.to(self.device, torch.float32), reference.to(self.device, torch.float32), **extra)
+            on_device = (image.to(self.device, torch.float32) for image in (deformed, reference))
+            flow = self._forward(*on_device, **extra)
         return flow.float()

@@ -128,7 +128,10 @@ def _register(
             raise ValueError("flow_init: method='identity' takes no warm start")
     net, device = registrar_for(method, checkpoint, num_iters, stop_below_px), str(checked_device(device))
     # a classical registrar is new on every call (nothing to keep); a network's prepared copy is kept
-    run = InferenceRegistrar(net, device=device, precision=precision) if method in CLASSICAL else _prepared(net, device, precision)
+    if method in CLASSICAL:
+        run = InferenceRegistrar(net, device=device, precision=precision)
+    else:
+        run = _prepared(net, device, precision)
     out = []
     for start in range(0, len(ref), batch_size):
         sl = slice(start, start + batch_size)

@@ -14,8 +14,8 @@ reference image alone:
 (:func:`usflow.data.synthetic.random_smooth_flow` with ``warps``, its speckle partly re-drawn). With probability
 ``p_fluid`` (0 unless asked) the image first gets one large anechoic region (:func:`with_fluid_region`): clinical
 frames often hold fluid (bladder, cysts, vessels in long axis) where the two images share nothing but independent
-noise, so ``v`` there can only come from the tissue around it — and is zero between two copies of a frame. ``v`` is known by
-construction — it is not the simulator's ground truth, and the same pairs can be made from real scans. The
+noise, so ``v`` there can only come from the tissue around it — and is zero between two copies of a frame.
+``v`` is known by construction — it is not the simulator's ground truth, and the same pairs can be made from real scans. The
 loss (:class:`usflow.losses.registration.UnsupervisedRegistrationLoss`, ``known_motion_weight``) asks the network
 for ``v``: a flow that depends on what moved, not on the anatomy.
 """
@@ -26,11 +26,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import torch
+from scipy.ndimage import gaussian_filter
 from torch.utils.data import Dataset
 
-from scipy.ndimage import gaussian_filter
-
-from usflow.data.synthetic import WarpDistribution, decorrelate_speckle, pair_tensors, random_ellipse, random_smooth_flow
+from usflow.data.synthetic import (WarpDistribution, decorrelate_speckle, pair_tensors, random_ellipse,
+                                   random_smooth_flow)
 from usflow.flow import source_inside, warp
 
 FLUID_SEMI_AXES = (0.15, 0.5)  # a fluid region's semi-axes, fractions of the image's sides
