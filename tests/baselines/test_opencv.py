@@ -50,7 +50,19 @@ def test_dis_variational_smoothness_weight():
         DISRegistrar(variational_iterations=-1)
     with pytest.raises(ValueError, match="finest_scale"):
         DISRegistrar(finest_scale=-1)
-    assert DISRegistrar(finest_scale=0)._dis.getFinestScale() == 0
+    assert DISRegistrar(finest_scale=0)._new_dis().getFinestScale() == 0
+
+
+def test_dis_without_a_warm_start_does_not_depend_on_earlier_calls():
+    """OpenCV's DIS object, once given an initial flow, reuses its last flow on later calls without one; each pair
+    gets its own, so a registrar's cold result is the same before and after a warm-started call."""
+    rng = np.random.default_rng(8)
+    ref = (gaussian_filter(rng.random((96, 96)), 1.5) * 255 * 3).clip(0, 255).astype(np.uint8)
+    deformed = np.roll(ref, (7, -9), axis=(0, 1))
+    dis = DISRegistrar()
+    cold = dis.register_pair(deformed, ref)
+    dis.register_pair(deformed, ref, np.full((96, 96, 2), 5.0, np.float32))
+    np.testing.assert_array_equal(dis.register_pair(deformed, ref), cold)
 
 
 def test_variational_refinement_moves_a_close_flow_towards_the_truth():

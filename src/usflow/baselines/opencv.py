@@ -77,17 +77,22 @@ class DISRegistrar(PairwiseRegistrar):
         self.preset = preset
         self.config = dict(preset=preset, finest_scale=finest_scale, variational_alpha=variational_alpha,
                            variational_iterations=variational_iterations)
-        self._dis = cv2.DISOpticalFlow_create(_DIS_PRESETS[preset])
-        if finest_scale is not None:
-            self._dis.setFinestScale(int(finest_scale))
-        if variational_alpha is not None:
-            self._dis.setVariationalRefinementAlpha(float(variational_alpha))
-        if variational_iterations is not None:
-            self._dis.setVariationalRefinementIterations(int(variational_iterations))
+
+    def _new_dis(self) -> cv2.DISOpticalFlow:
+        """OpenCV's DIS with these settings. A DIS object called once with an initial flow keeps using its last
+        flow on later calls without one, so every pair gets its own."""
+        dis = cv2.DISOpticalFlow_create(_DIS_PRESETS[self.preset])
+        if self.config["finest_scale"] is not None:
+            dis.setFinestScale(int(self.config["finest_scale"]))
+        if self.config["variational_alpha"] is not None:
+            dis.setVariationalRefinementAlpha(float(self.config["variational_alpha"]))
+        if self.config["variational_iterations"] is not None:
+            dis.setVariationalRefinementIterations(int(self.config["variational_iterations"]))
+        return dis
 
     def register_pair(self, deformed: np.ndarray, reference: np.ndarray, flow_init: np.ndarray | None = None) -> np.ndarray:
         initial = None if flow_init is None else _writable(flow_init)  # DIS starts its coarsest scale from it
-        return self._dis.calc(deformed, reference, initial).astype(np.float32)
+        return self._new_dis().calc(deformed, reference, initial).astype(np.float32)
 
 
 class VariationalRefinementRegistrar(PairwiseRegistrar):
