@@ -213,6 +213,20 @@ def table(results: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def measure_sizes(sizes: list[int], n_locations: int, measured: list[Row]) -> list[dict]:
+    """Every row at every size (:func:`measure`), each result with its size and its time as a multiple of DIS's."""
+    results = []
+    for size in sizes:
+        data = locations(size, n_locations)
+        mine = []
+        for row in measured:
+            mine.append({"size": size, **measure(row, data)})
+            print(f"{size} px  {row.name}: {mine[-1]['ms_per_pair']:.1f} ms, EPE {_epe(mine[-1])} px", flush=True)
+        dis = next(r["ms_per_pair"] for r in mine if r["method"] == "dis")
+        results += [{**r, "x_dis": r["ms_per_pair"] / dis} for r in mine]
+    return results
+
+
 def _epe(result: dict) -> str:
     if not np.isfinite(result["epe_px"]):
         return "timing only"
@@ -247,20 +261,9 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     cv2.setNumThreads(args.threads)
     out = Path(args.out)
-    results = []
-    scratch = tempfile.TemporaryDirectory()
-    measured = rows(args, untrained_large(Path(scratch.name)) if args.large_iters else None)
-    for size in args.sizes:
-        data = locations(size, args.locations)
-        for row in measured:
-            result = {"size": size, **measure(row, data)}
-            results.append(result)
-            print(f"{size} px  {row.name}: {result['ms_per_pair']:.1f} ms, EPE {_epe(result)} px", flush=True)
-        dis = next(r["ms_per_pair"] for r in results if r["size"] == size and r["method"] == "dis")
-        for r in results:
-            if r["size"] == size:
-                r["x_dis"] = r["ms_per_pair"] / dis
-    scratch.cleanup()
+    with tempfile.TemporaryDirectory() as scratch:
+        measured = rows(args, untrained_large(Path(scratch)) if args.large_iters else None)
+        results = measure_sizes(args.sizes, args.locations, measured)
     gflops = matmul_gflops(args.threads)
     size, top = 256 if 256 in args.sizes else args.sizes[0], max(args.iters)
     flops, parts = uraft_flops(args.uraft, size, top)

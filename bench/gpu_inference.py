@@ -44,13 +44,13 @@ def pairs(size: int, n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, 
             torch.stack([flow_to_torch(d.flow) for d in data]), torch.from_numpy(np.stack([d.inside for d in data])))
 
 
-def settings(compile_too: bool) -> list[dict]:
-    """The precision / memory-layout / compilation settings compared (:class:`InferenceRegistrar`'s options)."""
-    out = [{"name": "float32", "precision": "float32", "channels_last": False, "compile": False},
-           {"name": "bf16 autocast", "precision": "bfloat16", "channels_last": False, "compile": False},
-           {"name": "bf16, channels-last", "precision": "bfloat16", "channels_last": True, "compile": False}]
+def settings(compile_too: bool) -> dict[str, dict]:
+    """The precision / memory-layout / compilation settings compared: name → :class:`InferenceRegistrar` options."""
+    out = {"float32": {"precision": "float32"},
+           "bf16 autocast": {"precision": "bfloat16"},
+           "bf16, channels-last": {"precision": "bfloat16", "channels_last": True}}
     if compile_too:
-        out.append({"name": "bf16, channels-last, compiled", "precision": "bfloat16", "channels_last": True, "compile": True})
+        out["bf16, channels-last, compiled"] = {"precision": "bfloat16", "channels_last": True, "compile": True}
     return out
 
 
@@ -94,9 +94,8 @@ def main() -> None:
              "", "| setting | ms/pair (batch 1) | " + " | ".join(f"pairs/s (batch {b})" for b in args.batches)
              + " | EPE px | EPE change | peak GPU MiB |", "|---|---|" + "---|" * len(args.batches) + "---|---|---|"]
     reference_epe = None
-    for setting in settings(args.compile):
-        run = InferenceRegistrar(load_registrar(args.weights, num_iters=args.iters), device=device,
-                                 **{key: value for key, value in setting.items() if key != "name"})
+    for name, options in settings(args.compile).items():
+        run = InferenceRegistrar(load_registrar(args.weights, num_iters=args.iters), device=device, **options)
         if device.type == "cuda":
             torch.cuda.reset_peak_memory_stats(device)
         d, r = deformed.to(device), reference.to(device)
@@ -107,7 +106,7 @@ def main() -> None:
         rates = [b / timed(run, d[:1].expand(b, -1, -1, -1).contiguous(), r[:1].expand(b, -1, -1, -1).contiguous(),
                             device, max(3, args.repeats // 4)) for b in args.batches]
         peak = torch.cuda.max_memory_allocated(device) / 2**20 if device.type == "cuda" else float("nan")
-        lines.append(f"| {setting['name']} | {1e3 * latency:.2f} | " + " | ".join(f"{x:.1f}" for x in rates)
+        lines.append(f"| {name} | {1e3 * latency:.2f} | " + " | ".join(f"{x:.1f}" for x in rates)
                      + f" | {epe:.3f} | {100 * (epe / reference_epe - 1):+.2f} % | {peak:.0f} |")
         print(lines[-1], flush=True)
     text = "\n".join(lines) + "\n"

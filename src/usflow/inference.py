@@ -13,7 +13,7 @@ from contextlib import nullcontext
 
 import torch
 
-from usflow.baselines.base import Registrar, check_flow_init, check_pair_batch
+from usflow.baselines.base import Registrar
 
 PRECISIONS = {"float32": None, "bfloat16": torch.bfloat16, "float16": torch.float16}
 
@@ -46,7 +46,7 @@ class InferenceRegistrar:
     convolutions' memory layout (usually faster on GPUs). ``compile``: :func:`torch.compile` (on a GPU with
     CUDA graphs, ``mode="reduce-overhead"``), worth it for many calls at one image size and iteration count;
     the first call compiles (minutes). Inputs ``(B, 1, H, W)`` in [0, 1] (``flow_init`` ``(B, 2, H, W)``) are
-    moved to ``device``; every call runs under :func:`torch.inference_mode`.
+    moved to ``device`` (the registrar checks them); every call runs under :func:`torch.inference_mode`.
     """
 
     def __init__(self, registrar: Registrar, *, device: str | torch.device = "cpu", precision: str = "float32",
@@ -54,7 +54,6 @@ class InferenceRegistrar:
         if not isinstance(registrar, Registrar):
             raise ValueError(f"registrar: expected a usflow Registrar, got {type(registrar).__name__}")
         self.device = checked_device(device)
-        self.precision = precision
         self._dtype = checked_precision(precision)
         self.net = copy.deepcopy(registrar).to(self.device).eval()
         if channels_last:
@@ -68,8 +67,6 @@ class InferenceRegistrar:
 
     def __call__(self, deformed: torch.Tensor, reference: torch.Tensor,
                  flow_init: torch.Tensor | None = None) -> torch.Tensor:
-        check_pair_batch(deformed, reference)
-        check_flow_init(flow_init, deformed)
         extra = {} if flow_init is None else {"flow_init": flow_init.to(self.device, torch.float32)}
         with torch.inference_mode(), self._autocast():
             on_device = (image.to(self.device, torch.float32) for image in (deformed, reference))

@@ -126,12 +126,7 @@ def _register(
                              "or infinite value(s)")
         if method == "identity":
             raise ValueError("flow_init: method='identity' takes no warm start")
-    net, device = registrar_for(method, checkpoint, num_iters, stop_below_px), str(checked_device(device))
-    # a classical registrar is new on every call (nothing to keep); a network's prepared copy is kept
-    if method in CLASSICAL:
-        run = InferenceRegistrar(net, device=device, precision=precision)
-    else:
-        run = _prepared(net, device, precision)
+    run = _prepared(registrar_for(method, checkpoint, num_iters, stop_below_px), checked_device(device), precision)
     out = []
     for start in range(0, len(ref), batch_size):
         sl = slice(start, start + batch_size)
@@ -142,8 +137,8 @@ def _register(
 
 
 @lru_cache(maxsize=8)
-def _prepared(net: Registrar, device: str, precision: str) -> InferenceRegistrar:
-    """One :class:`InferenceRegistrar` per network :func:`registrar_for` keeps, device and precision."""
+def _prepared(net: Registrar, device: torch.device, precision: str) -> InferenceRegistrar:
+    """One :class:`InferenceRegistrar` per registrar :func:`registrar_for` keeps, device and precision."""
     return InferenceRegistrar(net, device=device, precision=precision)
 
 
@@ -151,7 +146,7 @@ def registrar_for(method: str, checkpoint: str | None = None, num_iters: int | N
                   stop_below_px: float | None = None) -> Registrar:
     """The registrar that :func:`register` runs for ``method`` (arguments as there). A network is built once per
     (checkpoint file version, ``num_iters``, ``stop_below_px``) and reused by later calls (building one costs about
-    50 ms); it is in eval mode and shared, so treat it as read-only."""
+    50 ms), a classical method once; each is in eval mode and shared, so treat it as read-only."""
     if method not in METHODS:
         raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
     if method != "uraft" and (num_iters is not None or stop_below_px is not None):
@@ -159,7 +154,7 @@ def registrar_for(method: str, checkpoint: str | None = None, num_iters: int | N
     if method in CLASSICAL:
         if checkpoint is not None:
             raise ValueError(f"checkpoint: method={method!r} has no weights; a checkpoint is for 'uraft' or 'pipeline'")
-        return CLASSICAL[method]()
+        return _classical(method)
     if checkpoint is None:
         raise ValueError(f"checkpoint: method={method!r} needs a trained checkpoint or weights file (e.g. weights/uraft.pt)")
     target = str(read_checkpoint(checkpoint)["registrar"].get("target"))
@@ -168,6 +163,12 @@ def registrar_for(method: str, checkpoint: str | None = None, num_iters: int | N
                          f"network alone of method={method!r}; use method='pipeline' for it")
     path = Path(checkpoint).resolve()
     return _built_registrar(path, path.stat().st_mtime_ns, num_iters, stop_below_px)
+
+
+@lru_cache(maxsize=None)
+def _classical(method: str) -> Registrar:
+    """The classical registrar of ``method`` at its defaults, built once."""
+    return CLASSICAL[method]()
 
 
 @lru_cache(maxsize=8)
@@ -200,28 +201,34 @@ def export_weights(checkpoint: str | Path, out_path: str | Path, name: str | Non
     """Write the network of a training checkpoint alone (no optimiser state): a file
     :func:`register` and :func:`load_registrar` read like the checkpoint, named ``name`` in tables (default: the
     run's name). Written atomically; refuses to overwrite."""
-    out_path = Path(out_path)
-    if out_path.exists():
-        raise FileExistsError(f"out_path={out_path}: exists; choose a new file name")
+    out_path = _new_file(out_path)
     ckpt = read_checkpoint(checkpoint)
-    slim = {
-        "registrar": ckpt["registrar"],
-        "state_dict": {k: v for k, v in ckpt["state_dict"].items() if k.startswith("net.")},
-        "hyper_parameters": {"name": name or ckpt.get("hyper_parameters", {}).get("name", out_path.stem)},
-        **({"simulator_version": ckpt["simulator_version"]} if "simulator_version" in ckpt else {}),
-    }
-    return write_atomic(out_path, lambda partial: torch.save(slim, partial))
+    return _write_weights(out_path, ckpt["registrar"], {k: v for k, v in ckpt["state_dict"].items() if k.startswith("net.")},
+                          name or ckpt.get("hyper_parameters", {}).get("name", out_path.stem),
+                          **({"simulator_version": ckpt["simulator_version"]} if "simulator_version" in ckpt else {}))
 
 
 def save_registrar(net: Registrar, out_path: str | Path, name: str | None = None) -> Path:
     """Write a registrar built in Python (trained or not, e.g. a pipeline of classical stages) as a weights file that
     :func:`register` and :func:`load_registrar` read, named ``name`` in tables (default: the file's stem). Written
     atomically; refuses to overwrite."""
+    out_path = _new_file(out_path)
+    return _write_weights(out_path, registrar_record(net), {f"net.{k}": v for k, v in net.state_dict().items()},
+                          name or out_path.stem)
+
+
+def _new_file(out_path: str | Path) -> Path:
+    """``out_path`` as a Path; a one-line FileExistsError if something is there (nothing is written over)."""
     out_path = Path(out_path)
     if out_path.exists():
         raise FileExistsError(f"out_path={out_path}: exists; choose a new file name")
-    weights = {"registrar": registrar_record(net), "state_dict": {f"net.{k}": v for k, v in net.state_dict().items()},
-               "hyper_parameters": {"name": name or out_path.stem}}
+    return out_path
+
+
+def _write_weights(out_path: Path, record: dict, state_dict: dict, name: str, **extra) -> Path:
+    """A weights file: the registrar's ``record``, its ``net.``-prefixed ``state_dict``, its ``name``, ``extra``
+    entries; written atomically."""
+    weights = {"registrar": record, "state_dict": state_dict, "hyper_parameters": {"name": name}, **extra}
     return write_atomic(out_path, lambda partial: torch.save(weights, partial))
 
 
