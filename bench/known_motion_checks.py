@@ -1,7 +1,7 @@
 """Does a registrar read motion from the images, or answer with a template? Checks with a known answer.
 
     .venv/bin/python bench/known_motion_checks.py CHECKPOINT ... [--classical farneback dis] [--out FILE.md]
-        [--frames real|validation] [--threads 1] [--figure FILE.png] [--shift-gain PX ...]
+        [--frames real|validation] [--threads 1] [--figure FILE.png] [--shift-gain PX ...] [--shift-parts]
 
 For each registrar (a usflow checkpoint or weights file: a network or a pipeline, ``FILE@K`` for stage ``K``
 of a pipeline alone; or a classical method by name) and each frame, :func:`usflow.eval.known_motion.known_motion_checks`: mean |u| between two identical
@@ -13,7 +13,9 @@ of each validation location of the phantom default (what a choice may look at). 
 ``--figure``: per registrar, the motion |u| it reports between two identical copies of the first frame
 (a template shows as structure where there should be none). ``--shift-gain PX ...``: also, per registrar, the
 median motion it reports for a constant shift of each PX, lateral and axial, divided by PX (mean over frames;
-1 reads the shift exactly, below 1 shrinks it: :func:`usflow.eval.known_motion.shift_gain`).
+1 reads the shift exactly, below 1 shrinks it: :func:`usflow.eval.known_motion.shift_gain`). ``--shift-parts``:
+also the (+2, −1) px shift's error split into its bias (the median flow's miss) and its spread (the flow's
+departure from a constant: :func:`usflow.eval.known_motion.shift_error_parts`).
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from usflow.eval.known_motion import AXES, CHECKS, known_motion_checks, shift_gain  # noqa: E402
+from usflow.eval.known_motion import AXES, CHECKS, known_motion_checks, shift_error_parts, shift_gain  # noqa: E402
 from usflow.flow import flow_to_numpy  # noqa: E402
 from usflow.registration import CLASSICAL, load_registrar, read_checkpoint  # noqa: E402
 
@@ -102,6 +104,8 @@ def main() -> None:
     parser.add_argument("--figure", default=None, help="also draw the identical-frame motion of each registrar here")
     parser.add_argument("--shift-gain", nargs="*", type=float, default=[], metavar="PX",
                         help="also the reported / true motion of constant shifts of PX, lateral and axial")
+    parser.add_argument("--shift-parts", action="store_true",
+                        help="also split the shift error into the shift misread as a whole and the flow's spread")
     args = parser.parse_args()
     if any(px == 0 for px in args.shift_gain):
         parser.error(f"--shift-gain {args.shift_gain}: expected non-zero shifts in px")
@@ -131,6 +135,13 @@ def main() -> None:
                 gains = [np.mean([shift_gain(net, image, px, axis) for image in images.values()]) for px in args.shift_gain]
                 lines.append(f"| {name} | {axis} | " + " | ".join(f"{g:.2f}" for g in gains) + " |")
                 print(lines[-1], flush=True)
+    if args.shift_parts:
+        lines += ["", f"The shift error's parts (px, mean over the {len(images)} frames): bias |median flow - shift|, "
+                  "spread mean |u - median flow|.", "", "| registrar | bias | spread |", "|---|---|---|"]
+        for name, net in nets.items():
+            parts = [shift_error_parts(net, image) for image in images.values()]
+            lines.append(f"| {name} | " + " | ".join(f"{np.mean([p[k] for p in parts]):.3f}" for k in ("bias_px", "spread_px")) + " |")
+            print(lines[-1], flush=True)
     table = "\n".join(lines) + "\n"
     print(table)
     if args.out:

@@ -6,7 +6,7 @@ import torch
 from scipy.ndimage import gaussian_filter
 
 from usflow.baselines import FarnebackRegistrar, IdentityRegistrar
-from usflow.eval.known_motion import CHECKS, known_motion_checks, shift_gain, smooth_warp
+from usflow.eval.known_motion import CHECKS, known_motion_checks, shift_error_parts, shift_gain, smooth_warp
 
 
 def _frame(seed=0, shape=(96, 112)):
@@ -60,3 +60,27 @@ def test_shift_gain_is_one_for_a_registrar_that_reads_the_shift_and_shows_a_shri
     assert abs(shift_gain(Halves(), frame, 2.0, "lateral") - 0.5) < 0.05
     with pytest.raises(ValueError, match="axis"):
         shift_gain(IdentityRegistrar(), frame, 2.0, "depth")
+
+
+def test_shift_error_parts_tell_a_misread_shift_from_a_flow_that_strays():
+    frame = _frame(4)
+
+    class Offset(torch.nn.Module):  # reads the shift, then adds a constant (0.3, 0.4) px: bias 0.5, no spread
+        def forward(self, deformed, reference):
+            flow = FarnebackRegistrar()(deformed, reference)
+            return flow + torch.tensor([0.3, 0.4]).view(1, 2, 1, 1)
+
+    class Ripple(torch.nn.Module):  # a stripe pattern of ±1 px around zero: median zero, spread 1
+        def forward(self, deformed, reference):
+            flow = torch.zeros(deformed.shape[0], 2, *deformed.shape[-2:])
+            flow[:, 0, :, 0::2], flow[:, 0, :, 1::2] = 1.0, -1.0
+            return flow
+
+    exact = shift_error_parts(FarnebackRegistrar(), frame)
+    assert exact["bias_px"] < 0.1 and exact["spread_px"] < 0.3
+    offset = shift_error_parts(Offset(), frame)
+    assert abs(offset["bias_px"] - 0.5) < 0.1 and abs(offset["spread_px"] - exact["spread_px"]) < 1e-4
+    ripple = shift_error_parts(Ripple(), frame)
+    assert abs(ripple["spread_px"] - 1.0) < 1e-5 and abs(ripple["bias_px"] - np.hypot(2.0, 1.0)) < 1e-5
+    identity = shift_error_parts(IdentityRegistrar(), frame)
+    assert abs(identity["bias_px"] - np.hypot(2.0, 1.0)) < 1e-5 and identity["spread_px"] == 0

@@ -61,7 +61,7 @@ def known_motion_checks(
         return float(np.linalg.norm(flow - truth, axis=-1)[keep].mean())
 
     zero = np.zeros((*reference.shape, 2), np.float32)
-    shift = np.broadcast_to(np.asarray(shift_px, np.float32), zero.shape).copy()
+    shift = _constant(reference.shape, shift_px)
     smooth = smooth_warp(reference.shape, rng, warp_px)
     return {
         "identical_px": error(_registered(registrar, reference, reference), zero),
@@ -69,6 +69,24 @@ def known_motion_checks(
         "shift_error_px": error(_registered(registrar, warp(reference, shift), reference), shift),
         "warp_error_px": error(_registered(registrar, warp(reference, smooth), reference), smooth),
     }
+
+
+@torch.no_grad()
+def shift_error_parts(registrar, image: np.ndarray, *, shift_px: tuple[float, float] = (2.0, -1.0),
+                      margin: int = 8) -> dict[str, float]:
+    """The two parts of :func:`known_motion_checks`' ``shift_error_px`` for a copy of ``image`` ``(H, W)`` moved by
+    the constant ``shift_px`` = (dx, dy), over the same pixels:
+
+    * ``bias_px``: |median flow − shift| — the shift misread as a whole (a dead zone shrinks it towards zero);
+    * ``spread_px``: mean |u − median flow| — how far the flow strays from being constant, where the truth is.
+
+    The shift error is at most their sum (triangle inequality), so the larger part says which one to fix."""
+    reference = _unit_frame(image)
+    shift = _constant(reference.shape, shift_px)
+    flow = _registered(registrar, warp(reference, shift), reference)[_inner(reference.shape, margin) & source_inside(shift)]
+    median = np.median(flow, axis=0)
+    return {"bias_px": float(np.linalg.norm(median - shift[0, 0])),
+            "spread_px": float(np.linalg.norm(flow - median, axis=-1).mean())}
 
 
 @torch.no_grad()
@@ -80,8 +98,7 @@ def shift_gain(registrar, image: np.ndarray, shift_px: float, axis: str, *, marg
     if axis not in AXES or shift_px == 0:
         raise ValueError(f"axis, shift_px: expected one of {', '.join(AXES)} and a non-zero shift, got {axis!r}, {shift_px}")
     reference = _unit_frame(image)
-    shift = np.zeros((*reference.shape, 2), np.float32)
-    shift[..., AXES[axis]] = shift_px
+    shift = _constant(reference.shape, tuple(shift_px if AXES[axis] == c else 0.0 for c in range(2)))
     flow = _registered(registrar, warp(reference, shift), reference)
     return float(np.median(flow[_inner(reference.shape, margin) & source_inside(shift), AXES[axis]]) / shift_px)
 
@@ -93,6 +110,11 @@ def _unit_frame(image: np.ndarray) -> np.ndarray:
     if frame.ndim != 2:
         raise ValueError(f"image: expected one 2-D grayscale frame (H, W), got shape {frame.shape}")
     return frame
+
+
+def _constant(shape: tuple[int, int], shift_px: tuple[float, float]) -> np.ndarray:
+    """The constant displacement field ``(H, W, 2)`` float32 of ``shift_px`` = (dx, dy)."""
+    return np.broadcast_to(np.asarray(shift_px, np.float32), (*shape, 2)).copy()
 
 
 def _inner(shape: tuple[int, int], margin: int) -> np.ndarray:
