@@ -140,7 +140,8 @@ def main() -> None:
                   "spread mean |u - median flow|.", "", "| registrar | bias | spread |", "|---|---|---|"]
         for name, net in nets.items():
             parts = [shift_error_parts(net, image) for image in images.values()]
-            lines.append(f"| {name} | " + " | ".join(f"{np.mean([p[k] for p in parts]):.3f}" for k in ("bias_px", "spread_px")) + " |")
+            means = [np.mean([p[k] for p in parts]) for k in ("bias_px", "spread_px")]
+            lines.append(f"| {name} | " + " | ".join(f"{m:.3f}" for m in means) + " |")
             print(lines[-1], flush=True)
     table = "\n".join(lines) + "\n"
     print(table)

@@ -83,7 +83,8 @@ def shift_error_parts(registrar, image: np.ndarray, *, shift_px: tuple[float, fl
     The shift error is at most their sum (triangle inequality), so the larger part says which one to fix."""
     reference = _unit_frame(image)
     shift = _constant(reference.shape, shift_px)
-    flow = _registered(registrar, warp(reference, shift), reference)[_inner(reference.shape, margin) & source_inside(shift)]
+    keep = _inner(reference.shape, margin) & source_inside(shift)
+    flow = _registered(registrar, warp(reference, shift), reference)[keep]
     median = np.median(flow, axis=0)
     return {"bias_px": float(np.linalg.norm(median - shift[0, 0])),
             "spread_px": float(np.linalg.norm(flow - median, axis=-1).mean())}
