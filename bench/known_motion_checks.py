@@ -2,6 +2,7 @@
 
     .venv/bin/python bench/known_motion_checks.py CHECKPOINT ... [--classical farneback dis] [--out FILE.md]
         [--frames real|validation] [--threads 1] [--figure FILE.png] [--shift-gain PX ...] [--shift-parts]
+        [--input-scale K]
 
 For each registrar (a usflow checkpoint or weights file: a network or a pipeline, ``FILE@K`` for stage ``K``
 of a pipeline alone; or a classical method by name) and each frame, :func:`usflow.eval.known_motion.known_motion_checks`: mean |u| between two identical
@@ -15,7 +16,9 @@ of each validation location of the phantom default (what a choice may look at). 
 median motion it reports for a constant shift of each PX, lateral and axial, divided by PX (mean over frames;
 1 reads the shift exactly, below 1 shrinks it: :func:`usflow.eval.known_motion.shift_gain`). ``--shift-parts``:
 also the (+2, −1) px shift's error split into its bias (the median flow's miss) and its spread (the flow's
-departure from a constant: :func:`usflow.eval.known_motion.shift_error_parts`).
+departure from a constant: :func:`usflow.eval.known_motion.shift_error_parts`). ``--input-scale K``: every
+registrar runs on both frames upsampled K× and its flow is brought back, so each motion is K× larger in the
+registrar's own pixels (does a dead zone belong to the images, or to the registrar's pixel grid?).
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
+import torch.nn.functional as F  # noqa: E402
 
 from usflow.eval.known_motion import AXES, CHECKS, known_motion_checks, shift_error_parts, shift_gain  # noqa: E402
 from usflow.flow import flow_to_numpy  # noqa: E402
@@ -75,6 +79,20 @@ def build(spec: str) -> torch.nn.Module:
     return net.stages[int(stage)] if stage else net
 
 
+class Upsampled(torch.nn.Module):
+    """``registrar`` run on both frames upsampled ``factor``× (bicubic), its flow ``(N, 2, H·k, W·k)`` brought back
+    to ``(N, 2, H, W)`` (averaged over each ``factor``² block, divided by ``factor``): every motion is ``factor``×
+    larger in the registrar's own pixels, the frames are the same."""
+
+    def __init__(self, registrar: torch.nn.Module, factor: int):
+        super().__init__()
+        self.registrar, self.factor = registrar, factor
+
+    def forward(self, deformed: torch.Tensor, reference: torch.Tensor) -> torch.Tensor:
+        up = lambda x: F.interpolate(x, scale_factor=self.factor, mode="bicubic").clamp(0, 1)  # noqa: E731
+        return F.avg_pool2d(self.registrar(up(deformed), up(reference)), self.factor) / self.factor
+
+
 @torch.no_grad()
 def identical_frame_figure(nets: dict[str, torch.nn.Module], image: np.ndarray, path: Path) -> None:
     """The frame, then each registrar's |u| (px) between two identical copies of it, one colour scale."""
@@ -106,7 +124,11 @@ def main() -> None:
                         help="also the reported / true motion of constant shifts of PX, lateral and axial")
     parser.add_argument("--shift-parts", action="store_true",
                         help="also split the shift error into the shift misread as a whole and the flow's spread")
+    parser.add_argument("--input-scale", type=int, default=1, metavar="K",
+                        help="run every registrar on the frames upsampled K times (motions K times larger in its pixels)")
     args = parser.parse_args()
+    if args.input_scale < 1:
+        parser.error(f"--input-scale {args.input_scale}: expected a whole factor >= 1")
     if any(px == 0 for px in args.shift_gain):
         parser.error(f"--shift-gain {args.shift_gain}: expected non-zero shifts in px")
     for given in (args.out, args.figure):
@@ -115,12 +137,13 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     images = frames(args.frames)
     header = ["registrar", *[f"{c} (mean)" for c in CHECKS], *[f"{c} (worst)" for c in CHECKS]]
-    lines = [f"Known-answer checks on {len(images)} {args.frames} frames (px).", "",
+    scaled = f", each registrar run on them upsampled {args.input_scale}x" if args.input_scale > 1 else ""
+    lines = [f"Known-answer checks on {len(images)} {args.frames} frames (px){scaled}.", "",
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     specs = [*args.classical, *args.checkpoints]
     nets = {}
     for name, spec in zip(registrar_names(specs), specs):
-        net = nets[name] = build(spec)
+        net = nets[name] = build(spec) if args.input_scale == 1 else Upsampled(build(spec), args.input_scale)
         results = [known_motion_checks(net, image) for image in images.values()]
         means = [np.mean([r[c] for r in results]) for c in CHECKS]
         worst = [np.max([r[c] for r in results]) for c in CHECKS]

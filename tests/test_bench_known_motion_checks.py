@@ -35,3 +35,16 @@ def test_table_of_classical_and_trained_registrars(checks, tmp_path):
     assert "3 real frames" in out.read_text() and (tmp_path / "identical.png").stat().st_size > 1000
     with pytest.raises(SystemExit):
         checks("--classical", "identity", "--out", str(out))  # never overwritten
+
+
+def test_shift_parts_and_upsampled_inputs(checks, tmp_path):
+    out = tmp_path / "parts.md"
+    checks("--classical", "identity", "farneback", "--shift-parts", "--input-scale", "2", "--out", str(out))
+    text = out.read_text()
+    parts = {line.split("|")[1].strip(): [float(c) for c in line.split("|")[2:-1]]
+             for line in text.split("bias |median flow")[1].splitlines() if line.startswith("| ") and "registrar" not in line}
+    assert "upsampled 2x" in text and set(parts) == {"identity", "farneback"}
+    assert parts["identity"] == [2.236, 0.0]  # no motion found: the (+2, -1) px shift's whole size, all bias
+    assert parts["farneback"][0] < 0.2 and parts["farneback"][1] < 0.5  # the motion is brought back to the frames' pixels
+    with pytest.raises(SystemExit):
+        checks("--classical", "identity", "--input-scale", "0")
