@@ -16,7 +16,8 @@ of each validation location of the phantom default (what a choice may look at). 
 median motion it reports for a constant shift of each PX, lateral and axial, divided by PX (mean over frames;
 1 reads the shift exactly, below 1 shrinks it: :func:`usflow.eval.known_motion.shift_gain`). ``--shift-parts``:
 also the (+2, −1) px shift's error split into its bias (the median flow's miss) and its spread (the flow's
-departure from a constant: :func:`usflow.eval.known_motion.shift_error_parts`). ``--input-scale K``: every
+departure from a constant), and how closely that departure follows the flow reported between identical copies
+(:func:`usflow.eval.known_motion.shift_error_parts`; nan where either flow is constant). ``--input-scale K``: every
 registrar runs on both frames upsampled K× and its flow is brought back, so each motion is K× larger in the
 registrar's own pixels (does a dead zone belong to the images, or to the registrar's pixel grid?).
 """
@@ -160,10 +161,11 @@ def main() -> None:
                 print(lines[-1], flush=True)
     if args.shift_parts:
         lines += ["", f"The shift error's parts (px, mean over the {len(images)} frames): bias |median flow - shift|, "
-                  "spread mean |u - median flow|.", "", "| registrar | bias | spread |", "|---|---|---|"]
+                  "spread mean |u - median flow|, and the correlation of u - median flow with the flow between "
+                  "identical copies.", "", "| registrar | bias | spread | spread follows identical |", "|---|---|---|---|"]
         for name, net in nets.items():
             parts = [shift_error_parts(net, image) for image in images.values()]
-            means = [np.mean([p[k] for p in parts]) for k in ("bias_px", "spread_px")]
+            means = [np.mean([p[k] for p in parts]) for k in ("bias_px", "spread_px", "spread_follows_identical")]
             lines.append(f"| {name} | " + " | ".join(f"{m:.3f}" for m in means) + " |")
             print(lines[-1], flush=True)
     table = "\n".join(lines) + "\n"

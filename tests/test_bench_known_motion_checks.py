@@ -1,5 +1,7 @@
 """bench/known_motion_checks.py: the known-answer table of registrars on the clinical crops."""
 
+import math
+
 import pytest
 import torch
 
@@ -44,7 +46,8 @@ def test_shift_parts_and_upsampled_inputs(checks, tmp_path):
     parts = {line.split("|")[1].strip(): [float(c) for c in line.split("|")[2:-1]]
              for line in text.split("bias |median flow")[1].splitlines() if line.startswith("| ") and "registrar" not in line}
     assert "upsampled 2x" in text and set(parts) == {"identity", "farneback"}
-    assert parts["identity"] == [2.236, 0.0]  # no motion found: the (+2, -1) px shift's whole size, all bias
+    assert parts["identity"][:2] == [2.236, 0.0]  # no motion found: the (+2, -1) px shift's whole size, all bias
+    assert math.isnan(parts["identity"][2])  # no flow to correlate
     assert parts["farneback"][0] < 0.2 and parts["farneback"][1] < 0.5  # the motion is brought back to the frames' pixels
     with pytest.raises(SystemExit):
         checks("--classical", "identity", "--input-scale", "0")

@@ -84,3 +84,26 @@ def test_shift_error_parts_tell_a_misread_shift_from_a_flow_that_strays():
     assert abs(ripple["spread_px"] - 1.0) < 1e-5 and abs(ripple["bias_px"] - np.hypot(2.0, 1.0)) < 1e-5
     identity = shift_error_parts(IdentityRegistrar(), frame)
     assert abs(identity["bias_px"] - np.hypot(2.0, 1.0)) < 1e-5 and identity["spread_px"] == 0
+    assert np.isnan(identity["spread_follows_identical"])  # no flow to correlate
+    assert abs(ripple["spread_follows_identical"] - 1.0) < 1e-5  # the ripple is there between identical frames too
+
+
+def test_a_spread_that_repeats_the_identical_frame_flow_is_told_from_noise():
+    frame = _frame(5)
+    pattern = torch.from_numpy(smooth_warp(frame.shape, np.random.default_rng(1), 1.0)).permute(2, 0, 1)[None]
+
+    class TemplatePlusMotion(torch.nn.Module):  # reads the motion, and adds the same pattern whatever the images
+        def forward(self, deformed, reference):
+            return FarnebackRegistrar()(deformed, reference) + pattern
+
+    class NoisyMotion(torch.nn.Module):  # reads the motion, plus fresh smooth noise on every call
+        def __init__(self):
+            super().__init__()
+            self.rng = np.random.default_rng(2)
+
+        def forward(self, deformed, reference):
+            noise = smooth_warp(frame.shape, self.rng, 1.0)
+            return FarnebackRegistrar()(deformed, reference) + torch.from_numpy(noise).permute(2, 0, 1)[None]
+
+    assert shift_error_parts(TemplatePlusMotion(), frame)["spread_follows_identical"] > 0.9
+    assert abs(shift_error_parts(NoisyMotion(), frame)["spread_follows_identical"]) < 0.5

@@ -74,20 +74,29 @@ def known_motion_checks(
 @torch.no_grad()
 def shift_error_parts(registrar, image: np.ndarray, *, shift_px: tuple[float, float] = (2.0, -1.0),
                       margin: int = 8) -> dict[str, float]:
-    """The two parts of :func:`known_motion_checks`' ``shift_error_px`` for a copy of ``image`` ``(H, W)`` moved by
+    """The parts of :func:`known_motion_checks`' ``shift_error_px`` for a copy of ``image`` ``(H, W)`` moved by
     the constant ``shift_px`` = (dx, dy), over the same pixels:
 
     * ``bias_px``: |median flow − shift| — the shift misread as a whole (a dead zone shrinks it towards zero);
-    * ``spread_px``: mean |u − median flow| — how far the flow strays from being constant, where the truth is.
+    * ``spread_px``: mean |u − median flow| — how far the flow strays from being constant, where the truth is;
+    * ``spread_follows_identical``: the correlation (each component about its mean; NaN if either is constant)
+      of that departure ``u − median`` with the flow the registrar reports between two identical copies of
+      ``image``: near 1, the flow strays in the pattern it invents without motion (a template); near 0, noise.
 
-    The shift error is at most their sum (triangle inequality), so the larger part says which one to fix."""
+    The shift error is at most ``bias_px + spread_px`` (triangle inequality): the larger part says which to fix."""
     reference = _unit_frame(image)
     shift = _constant(reference.shape, shift_px)
     keep = _inner(reference.shape, margin) & source_inside(shift)
     flow = _registered(registrar, warp(reference, shift), reference)[keep]
     median = np.median(flow, axis=0)
+    departure = flow - median
+    invented = _registered(registrar, reference, reference)[keep]
+    departure_c, invented_c = departure - departure.mean(axis=0), invented - invented.mean(axis=0)  # per component
+    norms = np.sqrt((departure_c ** 2).sum() * (invented_c ** 2).sum())
+    follows = float((departure_c * invented_c).sum() / norms) if norms > 0 else np.nan
     return {"bias_px": float(np.linalg.norm(median - shift[0, 0])),
-            "spread_px": float(np.linalg.norm(flow - median, axis=-1).mean())}
+            "spread_px": float(np.linalg.norm(departure, axis=-1).mean()),
+            "spread_follows_identical": follows}
 
 
 @torch.no_grad()
