@@ -108,7 +108,9 @@ def shift_gain(registrar, image: np.ndarray, shift_px: float, axis: str, *, marg
     if axis not in AXES or shift_px == 0:
         raise ValueError(f"axis, shift_px: expected one of {', '.join(AXES)} and a non-zero shift, got {axis!r}, {shift_px}")
     reference = _unit_frame(image)
-    shift = _constant(reference.shape, tuple(shift_px if AXES[axis] == c else 0.0 for c in range(2)))
+    vector = [0.0, 0.0]
+    vector[AXES[axis]] = shift_px
+    shift = _constant(reference.shape, tuple(vector))
     flow = _registered(registrar, warp(reference, shift), reference)
     return float(np.median(flow[_inner(reference.shape, margin) & source_inside(shift), AXES[axis]]) / shift_px)
 
