@@ -9,7 +9,11 @@ of a pipeline alone; or a classical method by name) and each frame, :func:`usflo
 copies and between two copies with independent noise (σ = 2 grey levels), and the mean error on a known
 (+2, −1) px shift and on a smooth warp of up to 4 px. ``--frames real``: the clinical crops of
 ``shared/data/real_frames.npz`` (reported only, never used to choose anything); ``validation``: the 2 N frame
-of each validation location of the phantom default (what a choice may look at). Prints a Markdown table
+of each validation location of the phantom default (what a choice may look at); ``fluid_textures``: nine
+generated B-mode textures (:func:`usflow.data.textures.random_ultrasound_texture`), each with one large anechoic
+region, from a seed no training uses: not the phantom's physics, and like clinical frames with fluid (bladder, cysts)
+where the two images share only noise, so a registrar must take the motion there from the tissue around it (what
+a choice may look at, too). Prints a Markdown table
 (mean over frames, and the worst frame) and writes it to ``--out`` when given (never overwritten);
 ``--figure``: per registrar, the motion |u| it reports between two identical copies of the first frame
 (a template shows as structure where there should be none). ``--shift-gain PX ...``: also, per registrar, the
@@ -37,17 +41,28 @@ import torch.nn.functional as F  # noqa: E402
 
 from usflow.eval.known_motion import AXES, CHECKS, known_motion_checks, shift_error_parts, shift_gain  # noqa: E402
 from usflow.flow import flow_to_numpy  # noqa: E402
+from usflow.data.textures import random_ultrasound_texture  # noqa: E402
 from usflow.registration import CLASSICAL, load_registrar, read_checkpoint  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL_FRAMES = ROOT.parent / "shared" / "data" / "real_frames.npz"
+# --frames fluid_textures: how many, and their side in px; their seed stream is their own (training draws textures
+# from torch's generator), so no network has seen them
+FLUID_TEXTURES = (9, 256)
+FLUID_TEXTURE_SEED = 20261218
 
 
 def frames(kind: str) -> dict[str, np.ndarray]:
-    """Named ``(H, W)`` uint8 frames: the clinical crops, or the phantom default's validation frames at 2 N."""
+    """Named ``(H, W)`` uint8 frames: the clinical crops, the phantom default's validation frames at 2 N, or
+    generated textures that each hold one large anechoic region (:data:`FLUID_TEXTURES`)."""
     if kind == "real":
         with np.load(REAL_FRAMES) as data:
             return {name: data[name] for name in data.files}
+    if kind == "fluid_textures":
+        count, size = FLUID_TEXTURES
+        return {f"texture_{i}": np.round(255 * random_ultrasound_texture(size, np.random.default_rng([FLUID_TEXTURE_SEED, i]),
+                                                                          fluid_probability=1.0)).astype(np.uint8)
+                for i in range(count)}
     from hydra import compose, initialize_config_dir
     from hydra.utils import instantiate
 
@@ -117,7 +132,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("checkpoints", nargs="*", help="usflow checkpoints or weights files")
     parser.add_argument("--classical", nargs="*", default=["farneback", "dis"], choices=list(CLASSICAL))
-    parser.add_argument("--frames", choices=("real", "validation"), default="real")
+    parser.add_argument("--frames", choices=("real", "validation", "fluid_textures"), default="real")
     parser.add_argument("--out", default=None, help="also write the table here (must not exist)")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--figure", default=None, help="also draw the identical-frame motion of each registrar here")

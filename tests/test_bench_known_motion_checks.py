@@ -2,6 +2,8 @@
 
 import math
 
+import numpy as np
+
 import pytest
 import torch
 
@@ -51,3 +53,16 @@ def test_shift_parts_and_upsampled_inputs(checks, tmp_path):
     assert parts["farneback"][0] < 0.2 and parts["farneback"][1] < 0.5  # the motion is brought back to the frames' pixels
     with pytest.raises(SystemExit):
         checks("--classical", "identity", "--input-scale", "0")
+
+
+def test_fluid_texture_frames_are_fixed_and_hold_an_anechoic_region(checks, monkeypatch, tmp_path):
+    monkeypatch.setattr(checks.module, "FLUID_TEXTURES", (2, 64))
+    first, again = checks.module.frames("fluid_textures"), checks.module.frames("fluid_textures")
+    assert list(first) == ["texture_0", "texture_1"]
+    assert all(frame.shape == (64, 64) and frame.dtype == np.uint8 for frame in first.values())
+    assert all(np.array_equal(first[k], again[k]) for k in first)  # one fixed set, whatever ran before
+    assert not np.array_equal(first["texture_0"], first["texture_1"])
+    assert all((frame < 8).mean() > 0.05 for frame in first.values())  # fluid: a large share of near-black pixels
+    out = tmp_path / "fluid.md"
+    checks("--classical", "identity", "--frames", "fluid_textures", "--out", str(out))
+    assert "2 fluid_textures frames" in out.read_text()
