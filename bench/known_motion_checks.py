@@ -1,8 +1,8 @@
 """Does a registrar read motion from the images, or answer with a template? Checks with a known answer.
 
     .venv/bin/python bench/known_motion_checks.py CHECKPOINT ... [--classical farneback dis] [--out FILE.md]
-        [--frames real|validation] [--threads 1] [--figure FILE.png] [--shift-gain PX ...] [--shift-parts]
-        [--input-scale K]
+        [--frames real|validation|fluid_textures] [--threads 1] [--figure FILE.png] [--shift-gain PX ...] [--shift-parts]
+        [--input-scale K] [--anechoic]
 
 For each registrar (a usflow checkpoint or weights file: a network or a pipeline, ``FILE@K`` for stage ``K``
 of a pipeline alone; or a classical method by name) and each frame, :func:`usflow.eval.known_motion.known_motion_checks`: mean |u| between two identical
@@ -24,6 +24,8 @@ departure from a constant), and how closely that departure follows the flow repo
 (:func:`usflow.eval.known_motion.shift_error_parts`; nan where either flow is constant). ``--input-scale K``: every
 registrar runs on both frames upsampled K× and its flow is brought back, so each motion is K× larger in the
 registrar's own pixels (does a dead zone belong to the images, or to the registrar's pixel grid?).
+``--anechoic``: also the motion reported between identical copies on each frame's anechoic pixels (fluid,
+shadow) and on the rest (:func:`usflow.eval.known_motion.identical_motion_by_echo`): where a template lives.
 """
 
 from __future__ import annotations
@@ -39,7 +41,8 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 import torch.nn.functional as F  # noqa: E402
 
-from usflow.eval.known_motion import AXES, CHECKS, known_motion_checks, shift_error_parts, shift_gain  # noqa: E402
+from usflow.eval.known_motion import (AXES, CHECKS, identical_motion_by_echo, known_motion_checks,  # noqa: E402
+                                      shift_error_parts, shift_gain)
 from usflow.flow import flow_to_numpy  # noqa: E402
 from usflow.data.textures import random_ultrasound_texture  # noqa: E402
 from usflow.registration import CLASSICAL, load_registrar, read_checkpoint  # noqa: E402
@@ -140,6 +143,8 @@ def main() -> None:
                         help="also the reported / true motion of constant shifts of PX, lateral and axial")
     parser.add_argument("--shift-parts", action="store_true",
                         help="also split the shift error into the shift misread as a whole and the flow's spread")
+    parser.add_argument("--anechoic", action="store_true",
+                        help="also the identical-frame motion on the frames' anechoic pixels and on the rest")
     parser.add_argument("--input-scale", type=int, default=1, metavar="K",
                         help="run every registrar on the frames upsampled K times (motions K times larger in its pixels)")
     args = parser.parse_args()
@@ -183,12 +188,29 @@ def main() -> None:
             means = [np.mean([p[k] for p in parts]) for k in ("bias_px", "spread_px", "spread_follows_identical")]
             lines.append(f"| {name} | " + " | ".join(f"{m:.3f}" for m in means) + " |")
             print(lines[-1], flush=True)
+    if args.anechoic:
+        lines += ["", f"Motion between identical copies (px, mean over the {len(images)} frames; nan: no such pixels) on "
+                  "the anechoic pixels (the frame blurred by 3 px below 0.05 grey) and on the rest.", "",
+                  "| registrar | anechoic share | anechoic | echoic | anechoic (worst frame) |", "|---|---|---|---|---|"]
+        for name, net in nets.items():
+            parts = [identical_motion_by_echo(net, image) for image in images.values()]
+            anechoic = [p["anechoic_px"] for p in parts]
+            values = [np.mean([p["anechoic_share"] for p in parts]), _nanmean(anechoic),
+                      _nanmean([p["echoic_px"] for p in parts]), np.nan if np.isnan(anechoic).all() else np.nanmax(anechoic)]
+            lines.append(f"| {name} | " + " | ".join(f"{v:.3f}" for v in values) + " |")
+            print(lines[-1], flush=True)
     table = "\n".join(lines) + "\n"
     print(table)
     if args.out:
         Path(args.out).write_text(table)
     if args.figure:
         identical_frame_figure(nets, next(iter(images.values())), Path(args.figure))
+
+
+def _nanmean(values: list[float]) -> float:
+    """The mean of the values that are not NaN; NaN if none is."""
+    values = np.asarray(values, float)
+    return float(values[~np.isnan(values)].mean()) if not np.isnan(values).all() else np.nan
 
 
 if __name__ == "__main__":

@@ -64,5 +64,8 @@ def test_fluid_texture_frames_are_fixed_and_hold_an_anechoic_region(checks, monk
     assert not np.array_equal(first["texture_0"], first["texture_1"])
     assert all((frame < 8).mean() > 0.05 for frame in first.values())  # fluid: a large share of near-black pixels
     out = tmp_path / "fluid.md"
-    checks("--classical", "identity", "--frames", "fluid_textures", "--out", str(out))
-    assert "2 fluid_textures frames" in out.read_text()
+    checks("--classical", "identity", "--frames", "fluid_textures", "--anechoic", "--out", str(out))
+    text = out.read_text()
+    row = next(line for line in text.split("anechoic pixels")[1].splitlines() if line.startswith("| identity"))
+    share, anechoic, echoic, worst = (float(c) for c in row.split("|")[2:-1])
+    assert "2 fluid_textures frames" in text and share > 0.05 and anechoic == echoic == worst == 0.0

@@ -6,7 +6,8 @@ import torch
 from scipy.ndimage import gaussian_filter
 
 from usflow.baselines import FarnebackRegistrar, IdentityRegistrar
-from usflow.eval.known_motion import CHECKS, known_motion_checks, shift_error_parts, shift_gain, smooth_warp
+from usflow.eval.known_motion import (CHECKS, identical_motion_by_echo, known_motion_checks, shift_error_parts, shift_gain,
+                                      smooth_warp)
 
 
 def _frame(seed=0, shape=(96, 112)):
@@ -107,3 +108,28 @@ def test_a_spread_that_repeats_the_identical_frame_flow_is_told_from_noise():
 
     assert shift_error_parts(TemplatePlusMotion(), frame)["spread_follows_identical"] > 0.9
     assert abs(shift_error_parts(NoisyMotion(), frame)["spread_follows_identical"]) < 0.5
+
+
+class DarkRegionsMove(torch.nn.Module):
+    """2 px of axial motion wherever the reference is darker than 0.02, none elsewhere: a prior that fluid moves."""
+
+    def forward(self, deformed, reference):
+        flow = torch.zeros(reference.shape[0], 2, *reference.shape[-2:])
+        flow[:, 1] = 2.0 * (reference[:, 0] < 0.02)
+        return flow
+
+
+def test_identical_frame_motion_is_placed_on_the_anechoic_pixels_or_the_rest():
+    frame = _frame(3, shape=(96, 96)).astype(np.float32) / 255 * 0.8 + 0.2  # tissue only, no pixel below 0.2
+    fluid = frame.copy()
+    fluid[20:60, 30:80] = 0.0  # a black region, 40 × 50 px
+    parts = identical_motion_by_echo(DarkRegionsMove(), fluid)
+    inner = 80 * 80
+    assert abs(parts["anechoic_share"] - 34 * 44 / inner) < 0.03  # the region less its blurred rim, inside the margin
+    anechoic = parts["anechoic_share"] * inner
+    rim = (40 * 50 - anechoic) / (inner - anechoic)  # black pixels the blur leaves echoic: they move too
+    assert abs(parts["anechoic_px"] - 2.0) < 1e-5 and abs(parts["echoic_px"] - 2.0 * rim) < 1e-4
+    none = identical_motion_by_echo(DarkRegionsMove(), frame)
+    assert none["anechoic_share"] == 0 and np.isnan(none["anechoic_px"]) and none["echoic_px"] == 0
+    flat = identical_motion_by_echo(Template(), fluid)  # a template moves both parts alike
+    assert abs(flat["anechoic_px"] - 3.0) < 1e-5 and abs(flat["echoic_px"] - 3.0) < 1e-5

@@ -17,6 +17,9 @@ from usflow.flow import flow_to_numpy, source_inside, warp
 
 CHECKS = ("identical_px", "noisy_copies_px", "shift_error_px", "warp_error_px")
 AXES = {"lateral": 0, "axial": 1}  # flow component of each image axis: x (columns), y (rows, depth)
+# anechoic pixels: the frame blurred by this many px (speckle's dark grains are not fluid) is below this grey
+ANECHOIC_SIGMA_PX = 3.0
+ANECHOIC_BELOW = 0.05
 
 
 def smooth_warp(shape: tuple[int, int], rng: np.random.Generator, max_px: float) -> np.ndarray:
@@ -97,6 +100,25 @@ def shift_error_parts(registrar, image: np.ndarray, *, shift_px: tuple[float, fl
     return {"bias_px": float(np.linalg.norm(median - shift[0, 0])),
             "spread_px": float(np.linalg.norm(departure, axis=-1).mean()),
             "spread_follows_identical": follows}
+
+
+@torch.no_grad()
+def identical_motion_by_echo(registrar, image: np.ndarray, *, anechoic_below: float = ANECHOIC_BELOW,
+                             margin: int = 8) -> dict[str, float]:
+    """Where the motion reported between two identical copies of ``image`` ``(H, W)`` lies: mean |u| over the
+    anechoic pixels (the frame blurred by σ :data:`ANECHOIC_SIGMA_PX` is darker than ``anechoic_below``, in [0, 1]
+    grey: fluid, shadow, the black outside a sector) and over the rest, ``margin`` px inside the image.
+
+    There the two images hold nothing to match, so a registrar that reads motion from the images has only the
+    tissue around to go by (zero here); motion reported there comes from what it has learnt dark regions do.
+    Returns ``anechoic_share`` (of the pixels), ``anechoic_px`` and ``echoic_px`` (NaN where a part is empty)."""
+    reference = _unit_frame(image)
+    inner = _inner(reference.shape, margin)
+    anechoic = (gaussian_filter(reference, ANECHOIC_SIGMA_PX) < anechoic_below) & inner
+    magnitude = np.linalg.norm(_registered(registrar, reference, reference), axis=-1)
+    mean = lambda keep: float(magnitude[keep].mean()) if keep.any() else np.nan  # noqa: E731
+    return {"anechoic_share": float(anechoic.sum() / inner.sum()), "anechoic_px": mean(anechoic),
+            "echoic_px": mean(inner & ~anechoic)}
 
 
 @torch.no_grad()
