@@ -23,6 +23,7 @@ from usflow.data.generate import (
     is_simulated,
     recorded_simulator_version,
 )
+from usflow.data.image_crops import ImageCrops
 from usflow.data.known_motion import KnownMotion, KnownMotionDataset
 from usflow.data.sampling import ResumableDataLoader
 from usflow.data.segmentation_sets import SYNTHETIC_SETS, TRAINING_SETS, training_set
@@ -179,7 +180,9 @@ class RegistrationDataModule(UltrasoundDataModule):
     ``train_swap``: the probability that a training pair is presented reversed (:class:`RandomPairSwap`; 0: never).
     ``known_motion_images``: ``"crops"`` (the known-motion pair is made from the item's own crop) or
     ``"textures"`` (from a generated texture, moved as in pre-training: :class:`~usflow.data.textures.WithTexturePairs`;
-    ``known_motion`` must then be ``{}``).
+    ``known_motion`` must then be ``{}``). ``known_motion_files``: scanner images (DICOM or video paths, or
+    ``pydicom-data:<name>``; :mod:`usflow.data.image_crops`) from whose crops a share ``known_motion_file_probability``
+    of the known-motion pairs is made instead of the item's own crop (real speckle, no ground truth needed).
     """
 
     def __init__(
@@ -195,6 +198,8 @@ class RegistrationDataModule(UltrasoundDataModule):
         teacher: Registrar | None = None,
         train_swap: float = 0.0,
         known_motion_images: str = "crops",
+        known_motion_files: list[str] | None = None,
+        known_motion_file_probability: float = 0.5,
         **kwargs,
     ):
         super().__init__(root, **kwargs)
@@ -205,6 +210,13 @@ class RegistrationDataModule(UltrasoundDataModule):
         if known_motion_images == "textures":
             _check_texture_crop(train_crop)
         self.known_motion_images = known_motion_images
+        if known_motion_files and (known_motion is None or known_motion_images != "crops" or train_crop is None):
+            raise ValueError("known_motion_files: they replace the item's own crop in known-motion pairs; set "
+                             "data.known_motion (e.g. {}), data.known_motion_images=crops and data.train_crop")
+        if not 0.0 <= known_motion_file_probability <= 1.0:
+            raise ValueError(f"known_motion_file_probability: expected a probability in [0, 1], got {known_motion_file_probability}")
+        self.known_motion_files = list(known_motion_files or [])
+        self.known_motion_file_probability = float(known_motion_file_probability)
         if teacher is not None and not isinstance(teacher, Registrar):
             raise ValueError(f"teacher: expected a registrar (a config with _target_), got {type(teacher).__name__}")
         self.teacher = teacher
@@ -237,7 +249,10 @@ class RegistrationDataModule(UltrasoundDataModule):
             return pairs
         if self.known_motion_images == "textures":
             return WithTexturePairs(pairs, TextureMotionDataset(length=2**31 - 1, size=self.train_crop))
-        return KnownMotionDataset(pairs, self.known_motion)
+        if not self.known_motion_files:
+            return KnownMotionDataset(pairs, self.known_motion)
+        images = ImageCrops(self.known_motion_files, self.train_crop)
+        return KnownMotionDataset(pairs, self.known_motion, images=images, image_probability=self.known_motion_file_probability)
 
     def test_dataloader(self) -> list[DataLoader]:
         test = self.split_sequences("test")

@@ -100,11 +100,16 @@ def with_fluid_region(image: np.ndarray, rng: np.random.Generator) -> np.ndarray
 
 class KnownMotionDataset(Dataset):
     """``dataset``'s items, each with a known-motion pair made from its ``reference`` (:data:`KEYS`; module
-    docstring). Random from torch's generator, so a seeded training run draws the same pairs."""
+    docstring) or, with probability ``image_probability``, from a crop of other scanner images ``images``
+    (:class:`usflow.data.image_crops.ImageCrops`, the item's crop size). Random from torch's generator, so a seeded
+    training run draws the same pairs."""
 
-    def __init__(self, dataset: Dataset, motion: KnownMotion = KnownMotion()):
+    def __init__(self, dataset: Dataset, motion: KnownMotion = KnownMotion(), *, images=None, image_probability: float = 0.0):
+        if not 0.0 <= image_probability <= 1.0 or (image_probability > 0 and images is None):
+            raise ValueError(f"image_probability: expected a probability in [0, 1] (above 0 only with images), got {image_probability}")
         self.dataset = dataset
         self.motion = motion
+        self.images, self.image_probability = images, image_probability
 
     def __len__(self) -> int:
         return len(self.dataset)
@@ -112,7 +117,10 @@ class KnownMotionDataset(Dataset):
     def __getitem__(self, index: int) -> dict:
         item = dict(self.dataset[index])
         rng = np.random.default_rng(int(torch.randint(0, 2**62, ())))
-        pair = known_motion_pair(item["reference"][0].numpy(), rng, self.motion)
+        image = item["reference"][0].numpy()
+        if self.image_probability > 0 and rng.uniform() < self.image_probability:  # no draw at 0: pairs unchanged
+            image = self.images.draw(rng)
+        pair = known_motion_pair(image, rng, self.motion)
         item.update(as_known_motion(pair_tensors(pair["reference"], pair["deformed"], pair["flow"], pair["valid"])))
         return item
 
