@@ -41,10 +41,10 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 import torch.nn.functional as F  # noqa: E402
 
+from usflow.data.textures import random_ultrasound_texture  # noqa: E402
 from usflow.eval.known_motion import (AXES, CHECKS, identical_motion_by_echo, known_motion_checks,  # noqa: E402
                                       shift_error_parts, shift_gain)
 from usflow.flow import flow_to_numpy  # noqa: E402
-from usflow.data.textures import random_ultrasound_texture  # noqa: E402
 from usflow.registration import CLASSICAL, load_registrar, read_checkpoint  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
