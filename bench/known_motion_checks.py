@@ -31,6 +31,7 @@ shadow) and on the rest (:func:`usflow.eval.known_motion.identical_motion_by_ech
 from __future__ import annotations
 
 import argparse
+import hashlib
 from pathlib import Path
 
 import matplotlib
@@ -44,6 +45,7 @@ import torch.nn.functional as F  # noqa: E402
 from usflow.data.textures import random_ultrasound_texture  # noqa: E402
 from usflow.eval.known_motion import (AXES, CHECKS, identical_motion_by_echo, known_motion_checks,  # noqa: E402
                                       shift_error_parts, shift_gain)
+from usflow.eval.statistics import nan_mean  # noqa: E402
 from usflow.flow import flow_to_numpy  # noqa: E402
 from usflow.registration import CLASSICAL, load_registrar, read_checkpoint  # noqa: E402
 
@@ -112,6 +114,21 @@ class Upsampled(torch.nn.Module):
         return F.avg_pool2d(self.registrar(up(deformed), up(reference)), self.factor) / self.factor
 
 
+class Memoized:
+    """``registrar``, each pair of frames registered once: the checks move the same frame by the same known motion
+    (identical copies, the (+2, −1) px shift) in more than one table."""
+
+    def __init__(self, registrar):
+        self.registrar = registrar
+        self.flows: dict[bytes, torch.Tensor] = {}
+
+    def __call__(self, deformed: torch.Tensor, reference: torch.Tensor) -> torch.Tensor:
+        key = hashlib.sha1(deformed.numpy().tobytes() + reference.numpy().tobytes()).digest()
+        if key not in self.flows:
+            self.flows[key] = self.registrar(deformed, reference)
+        return self.flows[key]
+
+
 @torch.no_grad()
 def identical_frame_figure(nets: dict[str, torch.nn.Module], image: np.ndarray, path: Path) -> None:
     """The frame, then each registrar's |u| (px) between two identical copies of it, one colour scale."""
@@ -164,7 +181,7 @@ def main() -> None:
     specs = [*args.classical, *args.checkpoints]
     nets = {}
     for name, spec in zip(registrar_names(specs), specs):
-        net = nets[name] = build(spec) if args.input_scale == 1 else Upsampled(build(spec), args.input_scale)
+        net = nets[name] = Memoized(build(spec) if args.input_scale == 1 else Upsampled(build(spec), args.input_scale))
         results = [known_motion_checks(net, image) for image in images.values()]
         means = [np.mean([r[c] for r in results]) for c in CHECKS]
         worst = [np.max([r[c] for r in results]) for c in CHECKS]
@@ -195,8 +212,8 @@ def main() -> None:
         for name, net in nets.items():
             parts = [identical_motion_by_echo(net, image) for image in images.values()]
             anechoic = [p["anechoic_px"] for p in parts]
-            values = [np.mean([p["anechoic_share"] for p in parts]), _nanmean(anechoic),
-                      _nanmean([p["echoic_px"] for p in parts]), np.nan if np.isnan(anechoic).all() else np.nanmax(anechoic)]
+            values = [np.mean([p["anechoic_share"] for p in parts]), nan_mean(anechoic),
+                      nan_mean([p["echoic_px"] for p in parts]), np.nan if np.isnan(anechoic).all() else np.nanmax(anechoic)]
             lines.append(f"| {name} | " + " | ".join(f"{v:.3f}" for v in values) + " |")
             print(lines[-1], flush=True)
     table = "\n".join(lines) + "\n"
@@ -205,12 +222,6 @@ def main() -> None:
         Path(args.out).write_text(table)
     if args.figure:
         identical_frame_figure(nets, next(iter(images.values())), Path(args.figure))
-
-
-def _nanmean(values: list[float]) -> float:
-    """The mean of the values that are not NaN; NaN if none is."""
-    values = np.asarray(values, float)
-    return float(values[~np.isnan(values)].mean()) if not np.isnan(values).all() else np.nan
 
 
 if __name__ == "__main__":

@@ -27,24 +27,22 @@ PACKAGE_PREFIX = "pydicom-data:"
 RESERVED = ("US1_", "gdcm-US-ALOKA-16", "color3d_jpeg_baseline", "examples_ybr_color")
 
 
-def resolve_image_file(spec: str, *, argument: str = "known_motion_files") -> Path:
+def resolve_image_file(spec: str) -> Path:
     """The path of ``spec`` (a path, or ``pydicom-data:<name>``); a one-line error if it is missing or reserved."""
     name = Path(spec.removeprefix(PACKAGE_PREFIX)).name
     if name.startswith(RESERVED):
-        raise ValueError(f"{argument}: {spec} is kept for evaluation (the real-frame checks or the independent cine "
-                         f"loops: names starting with {', '.join(RESERVED)}); choose another file")
+        raise ValueError(f"known_motion_files: {spec} is kept for evaluation (the real-frame checks or the independent "
+                         f"cine loops: names starting with {', '.join(RESERVED)}); choose another file")
     if spec.startswith(PACKAGE_PREFIX):
-        try:
-            from pydicom.data import get_testdata_file
-        except ImportError as err:
-            raise ValueError(f"{argument}: {spec} needs pydicom ({err})") from err
-        found = get_testdata_file(name)  # the installed packages' files only: never a download here
+        from pydicom.data import get_testdata_file
+
+        found = get_testdata_file(name, download=False)  # the installed package's files only: never a download
         if found is None:
-            raise ValueError(f"{argument}: {spec}: no such file in the installed pydicom-data (pip install -e '.[dev]')")
+            raise ValueError(f"known_motion_files: {spec}: no such file in the installed pydicom-data (pip install -e '.[dev]')")
         return Path(found)
     path = Path(spec)
     if not path.is_file():
-        raise ValueError(f"{argument}: {spec}: no such file; expected a DICOM or video file, or pydicom-data:<name>")
+        raise ValueError(f"known_motion_files: {spec}: no such file; expected a DICOM or video file, or pydicom-data:<name>")
     return path
 
 
