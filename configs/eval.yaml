@@ -33,6 +33,7 @@ defaults:
 task_name: eval
 task: registration   # which experiment's table to write: registration | registration_unlabeled | respiratory | needle | synthesis | segmentation
 ckpt_path: null      # trained U-RAFT checkpoint(s): a path or [a.ckpt, b.ckpt]; each adds a row per pair set
+ckpt_names: null   # one table name per ckpt_path (null: as trained), e.g. [uraft_us_seed1,uraft_us_seed2]: seeds merge into one row (mean, std)
 ckpt_num_iters: null   # RAFT update iterations at test; null = as trained (more did not help on the phantom)
 seed: 12345
 rows: null   # the configured methods to run, e.g. [identity,dis_by_epe] (null: all); checkpoints are always added

@@ -280,6 +280,19 @@ def test_weights_from_another_phantom_version_are_labelled(tmp_path):
     assert checkpoint_task(str(weights)).name == "uraft+dis+vr"  # real data: no version to compare
 
 
+def test_checkpoints_named_as_seeds_merge_into_one_row(tiny_dataset, tmp_path):
+    """ckpt_names: one name per checkpoint; `<name>_seed<k>` rows become one row with the mean and std over seeds."""
+    weights = Path(CONFIGS).parent / "weights" / "uraft.pt"
+    two = [f"data.root={tiny_dataset}", TINY_PAIRS, "rows=[identity]", f"ckpt_path=[{weights},{weights}]"]
+    rows = evaluate(_compose("eval", [*two, "ckpt_names=[net_seed1,net_seed2]"], tmp_path / "ev"))
+    merged = {r["method"]: r for r in rows if r["pair_set"] == "pairs_2N_10N"}
+    assert set(merged) == {"identity", "net", "ground truth"}
+    assert merged["net"]["n_seeds"] == 2 and merged["net"]["epe_std"] == 0.0  # one network twice
+    assert 0 < merged["net"]["epe"] < merged["identity"]["epe"]
+    with pytest.raises(ValueError, match=r"ckpt_names: expected one name per ckpt_path \(2\), got 1"):
+        evaluate(_compose("eval", [*two, "ckpt_names=[net_seed1]"], tmp_path / "bad"))
+
+
 @pytest.mark.parametrize("steps", [0, -2, 1.5])
 def test_a_run_of_no_steps_is_a_one_line_error(steps, tmp_path):
     from usflow.cli.common import build_trainer

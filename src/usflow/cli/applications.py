@@ -49,13 +49,13 @@ NEEDLE_COLUMNS = {
 
 def application_methods(cfg: DictConfig) -> dict[str, Registrar]:
     """``cfg.video.rows`` (names of ``cfg.methods``) and every ``cfg.ckpt_path`` network or pipeline, by table name."""
-    from usflow.cli.evaluate import as_list, checkpoint_task
+    from usflow.cli.evaluate import checkpoint_tasks
 
     unknown = [name for name in cfg.video.rows if name not in cfg.methods]
     if unknown:
         raise ValueError(f"video.rows: {unknown[0]!r} is not a configured method; expected names among {', '.join(cfg.methods)}")
     tasks = [instantiate(cfg.methods[name]) for name in cfg.video.rows]
-    tasks += [checkpoint_task(path, num_iters=cfg.get("ckpt_num_iters")) for path in as_list(cfg.get("ckpt_path"))]
+    tasks += checkpoint_tasks(cfg)
     methods: dict[str, Registrar] = {}
     for task in tasks:
         if task.name in methods:

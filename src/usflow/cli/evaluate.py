@@ -49,8 +49,7 @@ def evaluate(cfg: DictConfig) -> list[dict]:
     tasks = [instantiate(cfg.methods[name]) for name in chosen_rows(cfg)]
     datamodule.setup()
     version = recorded_simulator_version(datamodule.test_dataset.info)
-    tasks += [checkpoint_task(path, num_iters=cfg.get("ckpt_num_iters"), simulator_version=version)
-              for path in as_list(cfg.get("ckpt_path"))]
+    tasks += checkpoint_tasks(cfg, simulator_version=version)
     results = {}  # method → pair set → metric → per-pair values
     for task in tasks:
         log.info("evaluating %s", task.name)
@@ -112,13 +111,24 @@ def ground_truth_rows(datamodule, *, pixel_spacing_mm: float | None = None) -> l
     return summarise("ground truth", results, pixel_spacing_mm=pixel_spacing_mm)
 
 
-def checkpoint_task(path: str, *, num_iters: int | None = None, simulator_version: int | None = None) -> RegistrationTask:
-    """A test-only task around the network of a training checkpoint, named as it was trained
-    (``num_iters``: RAFT iterations at test, ``None`` = as trained). When the test data comes from simulator
-    ``simulator_version`` and the network was trained on another one (weights that record none predate the
-    versions: simulator 1), the name says so."""
+def checkpoint_tasks(cfg: DictConfig, *, simulator_version: int | None = None) -> list[RegistrationTask]:
+    """One :func:`checkpoint_task` per ``cfg.ckpt_path``, named by ``cfg.ckpt_names`` when given (one name per
+    checkpoint, e.g. ``uraft_us_seed1``, ``uraft_us_seed2``: the table merges training seeds into one row)."""
+    paths, names = as_list(cfg.get("ckpt_path")), as_list(cfg.get("ckpt_names"))
+    if names and len(names) != len(paths):
+        raise ValueError(f"ckpt_names: expected one name per ckpt_path ({len(paths)}), got {len(names)}")
+    return [checkpoint_task(path, num_iters=cfg.get("ckpt_num_iters"), simulator_version=simulator_version,
+                            name=names[i] if names else None) for i, path in enumerate(paths)]
+
+
+def checkpoint_task(path: str, *, num_iters: int | None = None, simulator_version: int | None = None,
+                    name: str | None = None) -> RegistrationTask:
+    """A test-only task around the network of a training checkpoint, named ``name`` or, when ``None``, as it was
+    trained (``num_iters``: RAFT iterations at test, ``None`` = as trained). When the test data comes from
+    simulator ``simulator_version`` and the network was trained on another one (weights that record none predate
+    the versions: simulator 1), the name says so."""
     ckpt = read_checkpoint(path)
-    name = ckpt.get("hyper_parameters", {}).get("name", Path(path).stem)
+    name = name or ckpt.get("hyper_parameters", {}).get("name", Path(path).stem)
     trained_on = ckpt.get("simulator_version", 1)
     if simulator_version is not None and trained_on != simulator_version:
         name = f"{name} (trained on phantom v{trained_on})"

@@ -82,7 +82,7 @@ def _rows(method: str, by_sequence: dict[str, dict[str, list]]) -> list[dict]:
 def unlabeled_methods(cfg: DictConfig) -> dict[str, Registrar]:
     """The registrars to compare, by table name: ``cfg.rows`` of ``cfg.methods`` (all of them when null, less
     those that need more than the images, e.g. the force-indexed mean-field prior) and every ``cfg.ckpt_path``."""
-    from usflow.cli.evaluate import as_list, checkpoint_task, chosen_rows
+    from usflow.cli.evaluate import checkpoint_tasks, chosen_rows
 
     names = []
     for name in chosen_rows(cfg):
@@ -95,7 +95,7 @@ def unlabeled_methods(cfg: DictConfig) -> dict[str, Registrar]:
         else:
             log.info("registration_unlabeled: leaving out %s (it needs %s)", name, ", ".join(conditions))
     tasks = [instantiate(cfg.methods[name]) for name in names]
-    tasks += [checkpoint_task(path, num_iters=cfg.get("ckpt_num_iters")) for path in as_list(cfg.get("ckpt_path"))]
+    tasks += checkpoint_tasks(cfg)
     methods: dict[str, Registrar] = {}
     for task in tasks:
         if task.name in methods:
