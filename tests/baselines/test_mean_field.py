@@ -96,6 +96,12 @@ def test_fitting_needs_ground_truth_flows(tmp_path, train_split):
         MeanFieldPrior.fit(without)
 
 
+def test_fitting_needs_one_reference_force(train_split):
+    any_two = ForcePairDataset(train_split, PairSpec(reference_force_n=(2.0, 12.0), deformed_force_n=(2.0, 12.0)))
+    with pytest.raises(ValueError, match=r"MeanFieldPrior.fit needs pairs from one reference force, got a range \[2.0, 12.0\] N"):
+        MeanFieldPrior.fit(any_two)
+
+
 def test_a_weights_file_rebuilds_the_same_prior(prior, tmp_path):
     rebuilt = load_registrar(save_registrar(prior, tmp_path / "mean_field.pt"))
     assert isinstance(rebuilt, MeanFieldPrior) and rebuilt.config == prior.config

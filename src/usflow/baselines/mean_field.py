@@ -59,6 +59,9 @@ class MeanFieldPrior(Registrar):
             raise ValueError(f"dataset: expected a ForcePairDataset of training pairs, got {type(dataset).__name__}")
         if not dataset.has_flow:
             raise ValueError("dataset: MeanFieldPrior.fit needs ground-truth flows (flows/ in every sequence)")
+        if isinstance(dataset.spec.reference_force_n, Sequence):
+            raise ValueError(f"dataset: MeanFieldPrior.fit needs pairs from one reference force, got a range "
+                             f"{list(dataset.spec.reference_force_n)} N")
         if resolution_n <= 0:
             raise ValueError(f"resolution_n: expected a force step > 0 N, got {resolution_n}")
         sums: dict[int, np.ndarray] = {}

@@ -28,14 +28,15 @@ from usflow.data.resample import resize_images, resize_masks
 class PairSpec:
     """Which frames make a pair.
 
-    ``reference_force_n``: the reference is the frame nearest this force (within ``tolerance_n``).
+    ``reference_force_n``: the reference is the frame nearest this force (within ``tolerance_n``), or
+    ``[low, high]``: every frame in the range is a reference in turn (pairs between any two frames, both ways).
     ``deformed_force_n``: a force (nearest frame within tolerance) or ``[low, high]`` (every frame in
-    the range, one pair each).
+    the range, one pair each). A frame is never paired with itself.
     ``frame_gap``: instead of forces, every row ``t`` as the deformed frame with row ``t + frame_gap`` as its
     reference (videos without probe force, e.g. needle insertions: the reference is the later frame).
     """
 
-    reference_force_n: float = 2.0
+    reference_force_n: float | tuple[float, float] = 2.0
     deformed_force_n: float | tuple[float, float] = 10.0
     tolerance_n: float = 1.0
     frame_gap: int | None = None
@@ -43,9 +44,10 @@ class PairSpec:
     def __post_init__(self):
         if self.frame_gap is not None and not (isinstance(self.frame_gap, int) and self.frame_gap >= 1):
             raise ValueError(f"frame_gap: expected an int >= 1 (or null: pairs by force), got {self.frame_gap!r}")
-        target = self.deformed_force_n
-        if isinstance(target, Sequence) and not (len(target) == 2 and target[0] <= target[1]):
-            raise ValueError(f"deformed_force_n: expected a force or [low, high] with low <= high, got {target!r}")
+        for name in ("reference_force_n", "deformed_force_n"):
+            target = getattr(self, name)
+            if isinstance(target, Sequence) and not (len(target) == 2 and target[0] <= target[1]):
+                raise ValueError(f"{name}: expected a force or [low, high] with low <= high, got {target!r}")
         if self.tolerance_n < 0:
             raise ValueError(f"tolerance_n: expected >= 0, got {self.tolerance_n}")
 
@@ -69,15 +71,18 @@ def select_pairs(sequence: SequenceInfo, spec: PairSpec) -> list[tuple[int, int]
     if spec.frame_gap is not None:
         return [(t + spec.frame_gap, t) for t in range(len(sequence) - spec.frame_gap)]
     forces = sequence.require_forces()
-    ref = nearest_frame(forces, spec.reference_force_n, spec.tolerance_n)
-    if ref is None:
-        return []
-    target = spec.deformed_force_n
+    references = frames_at(forces, spec.reference_force_n, spec.tolerance_n)
+    deformed = frames_at(forces, spec.deformed_force_n, spec.tolerance_n)
+    return [(r, d) for r in references for d in deformed if d != r]
+
+
+def frames_at(forces: np.ndarray, target: float | Sequence[float], tolerance: float) -> list[int]:
+    """Rows of ``forces`` ``(N,)`` a :class:`PairSpec` force picks: every row in a ``[low, high]`` range, or the
+    row nearest a single force (none when it is farther than ``tolerance``)."""
     if isinstance(target, Sequence):
-        rows = np.flatnonzero((forces >= target[0]) & (forces <= target[1]))
-        return [(ref, int(d)) for d in rows if d != ref]
-    d = nearest_frame(forces, float(target), spec.tolerance_n)
-    return [] if d is None or d == ref else [(ref, d)]
+        return np.flatnonzero((forces >= target[0]) & (forces <= target[1])).tolist()
+    row = nearest_frame(forces, float(target), tolerance)
+    return [] if row is None else [row]
 
 
 def ground_truth_between(sequence: SequenceInfo, r: int, d: int) -> np.ndarray:
