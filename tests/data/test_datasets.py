@@ -17,12 +17,13 @@ def test_select_pairs_nearest_and_range(tiny_dataset):
     assert select_pairs(seq, PairSpec(2.0, (5.0, 9.0))) == [(0, 2), (0, 3)]
 
 
-def test_a_reference_range_pairs_any_two_frames_both_ways(tiny_dataset):
+def test_a_reference_range_pairs_any_two_frames_once(tiny_dataset):
     seq = read_dataset(tiny_dataset).split("train")[0]  # forces 2, 4, ..., 12
     pairs = select_pairs(seq, PairSpec((2.0, 6.0), (2.0, 6.0)))
-    assert pairs == [(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)]  # never a frame with itself
-    assert select_pairs(seq, PairSpec((9.0, 12.0), 2.0)) == [(4, 0), (5, 0)]  # decompressions to the lightest frame
-    item = ForcePairDataset([seq], PairSpec((2.0, 6.0), (2.0, 6.0)))[3]  # 4 N → 6 N: the ground truth between them
+    assert pairs == [(0, 1), (0, 2), (1, 2)]  # the lighter frame as reference, never a frame with itself
+    assert select_pairs(seq, PairSpec((5.0, 12.0), (9.0, 12.0))) == [(2, 4), (2, 5), (3, 4), (3, 5), (4, 5)]
+    assert select_pairs(seq, PairSpec((9.0, 12.0), 2.0)) == []  # no frame lighter than 2 N
+    item = ForcePairDataset([seq], PairSpec((2.0, 6.0), (2.0, 6.0)))[2]  # 4 N → 6 N: the ground truth between them
     inner = (slice(8, -8), slice(8, -8))
     assert float(item["force_reference"]) == 4.0 and float(item["force_deformed"]) == 6.0
     assert np.abs(flow_to_numpy(item["flow"]) - (seq.load_flow(2) - seq.load_flow(1)))[inner].max() < 0.2

@@ -29,7 +29,9 @@ class PairSpec:
     """Which frames make a pair.
 
     ``reference_force_n``: the reference is the frame nearest this force (within ``tolerance_n``), or
-    ``[low, high]``: every frame in the range is a reference in turn (pairs between any two frames, both ways).
+    ``[low, high]``: every frame in the range is a reference in turn, paired with each frame that
+    ``deformed_force_n`` picks under a larger force (each two frames once, the lighter one as reference;
+    ``train_swap`` of :class:`~usflow.data.datamodules.RegistrationDataModule` gives the other way).
     ``deformed_force_n``: a force (nearest frame within tolerance) or ``[low, high]`` (every frame in
     the range, one pair each). A frame is never paired with itself.
     ``frame_gap``: instead of forces, every row ``t`` as the deformed frame with row ``t + frame_gap`` as its
@@ -73,6 +75,8 @@ def select_pairs(sequence: SequenceInfo, spec: PairSpec) -> list[tuple[int, int]
     forces = sequence.require_forces()
     references = frames_at(forces, spec.reference_force_n, spec.tolerance_n)
     deformed = frames_at(forces, spec.deformed_force_n, spec.tolerance_n)
+    if isinstance(spec.reference_force_n, Sequence):  # any two frames once, the lighter one as reference
+        return [(r, d) for r in references for d in deformed if forces[d] > forces[r]]
     return [(r, d) for r in references for d in deformed if d != r]
 
 
