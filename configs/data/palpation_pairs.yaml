@@ -12,7 +12,7 @@ known_motion_files: null     # scanner images (DICOM / video paths, or pydicom-d
 known_motion_file_probability: 0.5  # the share of known-motion pairs made from them when known_motion_files are given
 teacher: null          # a registrar config (_target_: ...): its flows of the whole training pairs become pseudo-labels (src/usflow/data/teacher.py)
 train_swap: 0.0        # probability that a training pair is presented reversed (decompression too; drops the GT flow from training items)
-train_pairs: {reference_force_n: 2.0, deformed_force_n: [3.0, 22.0], tolerance_n: 1.0}
+train_pairs: {reference_force_n: 2.0, deformed_force_n: [3.0, 22.0], tolerance_n: 1.0}   # a force or [low, high]; a reference range pairs any two frames once (src/usflow/data/datasets.py, PairSpec)
 val_pairs: {reference_force_n: 2.0, deformed_force_n: 10.0, tolerance_n: 1.0}
 test_pair_sets:
   pairs_2N_10N: {reference_force_n: 2.0, deformed_force_n: 10.0, tolerance_n: 1.0}
