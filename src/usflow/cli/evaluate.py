@@ -117,8 +117,8 @@ def checkpoint_tasks(cfg: DictConfig, *, simulator_version: int | None = None) -
     paths, names = as_list(cfg.get("ckpt_path")), as_list(cfg.get("ckpt_names"))
     if names and len(names) != len(paths):
         raise ValueError(f"ckpt_names: expected one name per ckpt_path ({len(paths)}), got {len(names)}")
-    return [checkpoint_task(path, num_iters=cfg.get("ckpt_num_iters"), simulator_version=simulator_version,
-                            name=names[i] if names else None) for i, path in enumerate(paths)]
+    return [checkpoint_task(path, num_iters=cfg.get("ckpt_num_iters"), simulator_version=simulator_version, name=name)
+            for path, name in zip(paths, names or [None] * len(paths))]
 
 
 def checkpoint_task(path: str, *, num_iters: int | None = None, simulator_version: int | None = None,
