@@ -278,6 +278,8 @@ def test_weights_from_another_phantom_version_are_labelled(tmp_path):
     assert checkpoint_task(str(weights), simulator_version=2).name == "uraft+dis+vr (trained on phantom v1)"
     assert checkpoint_task(str(weights), simulator_version=1).name == "uraft+dis+vr"
     assert checkpoint_task(str(weights)).name == "uraft+dis+vr"  # real data: no version to compare
+    seed = checkpoint_task(str(weights), simulator_version=2, name="chain_seed1").name
+    assert seed == "chain (trained on phantom v1)_seed1"  # the label goes before the seed: seeds still merge
 
 
 def test_checkpoints_named_as_seeds_merge_into_one_row(tiny_dataset, tmp_path):

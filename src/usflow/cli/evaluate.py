@@ -14,7 +14,7 @@ from usflow.cli.common import build_trainer, log
 from usflow.cli.run_folders import require_unused
 from usflow.data.generate import recorded_simulator_version
 from usflow.eval.metrics import registration_metrics
-from usflow.eval.statistics import merge_seeds
+from usflow.eval.statistics import SEED_SUFFIX, merge_seeds
 from usflow.eval.tables import DIFFERENCE_COLUMNS, difference_rows, summarise, write_tables
 from usflow.registration import load_registrar, read_checkpoint
 from usflow.tasks.registration import RegistrationTask
@@ -126,12 +126,14 @@ def checkpoint_task(path: str, *, num_iters: int | None = None, simulator_versio
     """A test-only task around the network of a training checkpoint, named ``name`` or, when ``None``, as it was
     trained (``num_iters``: RAFT iterations at test, ``None`` = as trained). When the test data comes from
     simulator ``simulator_version`` and the network was trained on another one (weights that record none predate
-    the versions: simulator 1), the name says so."""
+    the versions: simulator 1), the name says so, before a seed suffix so that seeds still merge."""
     ckpt = read_checkpoint(path)
     name = name or ckpt.get("hyper_parameters", {}).get("name", Path(path).stem)
     trained_on = ckpt.get("simulator_version", 1)
     if simulator_version is not None and trained_on != simulator_version:
-        name = f"{name} (trained on phantom v{trained_on})"
+        seed = SEED_SUFFIX.search(name)
+        base, suffix = (name[:seed.start()], seed.group()) if seed else (name, "")
+        name = f"{base} (trained on phantom v{trained_on}){suffix}"
     return RegistrationTask(load_registrar(path, num_iters=num_iters), name=name)
 
 
