@@ -25,12 +25,12 @@ WEIGHTS = ROOT / "weights" / "uraft.pt"
 REAL_FRAMES = Path(__file__).parent / "fixtures" / "real_frames.npz"
 LIMITS = {"identical_px": 0.1, "noisy_copies_px": 0.1, "shift_error_px": 0.5, "warp_error_px": 0.5}
 GROUPS = {"zero motion": ("identical_px", "noisy_copies_px"), "known motion": ("shift_error_px", "warp_error_px")}
-# measured on weights/uraft.pt (sha256 50add0ef…), px
+# measured on weights/uraft.pt (sha256 190165d2…), px
 NOT_YET = {
-    ("aloka_pelvis", "zero motion"): "identical 0.497, noisy copies 0.648",
-    ("aloka_pelvis", "known motion"): "shift 1.365, warp 1.215",
-    ("ge_lymph", "known motion"): "shift 0.924, warp 0.542",
-    ("ge_lymph_left", "known motion"): "shift 0.697, warp 0.708",
+    ("aloka_pelvis", "zero motion"): "identical 0.270, noisy copies 0.271",
+    ("aloka_pelvis", "known motion"): "shift 0.993, warp 0.839",
+    ("ge_lymph", "known motion"): "shift 0.823, warp 0.604",
+    ("ge_lymph_left", "known motion"): "shift 0.645, warp 0.583",
 }
 
 with np.load(REAL_FRAMES) as _data:
