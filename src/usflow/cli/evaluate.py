@@ -14,7 +14,7 @@ from usflow.cli.common import build_trainer, log
 from usflow.cli.run_folders import require_unused
 from usflow.data.generate import recorded_simulator_version
 from usflow.eval.metrics import registration_metrics
-from usflow.eval.statistics import SEED_SUFFIX, merge_seeds
+from usflow.eval.statistics import merge_seeds, split_seed
 from usflow.eval.tables import DIFFERENCE_COLUMNS, difference_rows, summarise, write_tables
 from usflow.registration import load_registrar, read_checkpoint
 from usflow.tasks.registration import RegistrationTask
@@ -131,9 +131,8 @@ def checkpoint_task(path: str, *, num_iters: int | None = None, simulator_versio
     name = name or ckpt.get("hyper_parameters", {}).get("name", Path(path).stem)
     trained_on = ckpt.get("simulator_version", 1)
     if simulator_version is not None and trained_on != simulator_version:
-        seed = SEED_SUFFIX.search(name)
-        base, suffix = (name[:seed.start()], seed.group()) if seed else (name, "")
-        name = f"{base} (trained on phantom v{trained_on}){suffix}"
+        base, seed = split_seed(name)
+        name = f"{base} (trained on phantom v{trained_on}){seed}"
     return RegistrationTask(load_registrar(path, num_iters=num_iters), name=name)
 
 

@@ -21,7 +21,7 @@ from omegaconf import OmegaConf
 
 from usflow.data.segmentation_sets import TRAINING_SETS
 from usflow.eval.segmentation import FORCE_BINS, SEGMENTATION_COLUMNS, force_bin
-from usflow.eval.statistics import SEED_SUFFIX, merge_seeds
+from usflow.eval.statistics import merge_seeds, split_seed
 from usflow.eval.tables import format_cell
 from usflow.result_files import write_csv_atomic, write_text_atomic
 
@@ -122,7 +122,7 @@ def table51(rows: Sequence[dict]) -> list[dict]:
     merged = []
     for row in merge_seeds(rows):
         if "n_seeds" not in row:  # a training set with a single seed: merge_seeds passes it as it came
-            row = {**row, "method": SEED_SUFFIX.sub("", row["method"]), "n_seeds": 1}
+            row = {**row, "method": split_seed(row["method"])[0], "n_seeds": 1}
         merged.append(row)
     sets, pair_sets = {n: k for k, n in enumerate(TRAINING_SETS)}, {p: k for k, p in enumerate(PAIR_SETS)}
     return sorted(merged, key=lambda r: (sets.get(r["method"], len(sets)), r["method"],

@@ -20,6 +20,13 @@ SEED_SUFFIX = re.compile(r"[_\- ]seed[_=\- ]?\d+$")
 ROW_KEYS = ("method", "pair_set", "n_pairs", "n_locations")  # what identifies a row; the rest are metrics
 
 
+def split_seed(name: str) -> tuple[str, str]:
+    """``name`` → ``(name without its seed suffix, the suffix)``: ``"uraft_seed2"`` → ``("uraft", "_seed2")``;
+    ``("uraft", "")`` for a name with none (:data:`SEED_SUFFIX`)."""
+    seed = SEED_SUFFIX.search(name)
+    return (name[:seed.start()], seed.group()) if seed else (name, "")
+
+
 def location_means(values: Sequence[float], sequences: Sequence[str]) -> dict[str, float]:
     """Mean of per-pair ``values`` ``(N,)`` per location, ``sequences`` ``(N,)`` naming each pair's location
     → ``{name: mean}`` in name order (NaN values ignored; NaN for a location with none)."""
@@ -105,13 +112,15 @@ def merge_seeds(rows: Sequence[dict]) -> list[dict]:
     """
     seeded: dict[tuple[str, str], list[dict]] = defaultdict(list)
     for row in rows:
-        if SEED_SUFFIX.search(row["method"]):
-            seeded[(SEED_SUFFIX.sub("", row["method"]), row["pair_set"])].append(row)
+        method, seed = split_seed(row["method"])
+        if seed:
+            seeded[(method, row["pair_set"])].append(row)
     merged, done = [], set()
     for row in rows:
-        key = (SEED_SUFFIX.sub("", row["method"]), row["pair_set"])
+        method, seed = split_seed(row["method"])
+        key = (method, row["pair_set"])
         group = seeded.get(key, [])
-        if len(group) < 2 or not SEED_SUFFIX.search(row["method"]):
+        if len(group) < 2 or not seed:
             merged.append(row)
         elif key not in done:
             done.add(key)
