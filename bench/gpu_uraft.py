@@ -1,18 +1,24 @@
-"""U-RAFT's training schedule on one GPU, then its registration table: the one script a GPU session runs.
+"""U-RAFT's recipe on one GPU, for every loss and seed, then its registration table: the one script a GPU session runs.
 
-    python bench/gpu_uraft.py --out DIR [--losses us cyclic fa_cyclic] [--seeds 1 2 3] [--steps 4000]
-        [--pretrain-steps 0] [--finetune-lr 1e-4] [--batch 16] [--crop 256] [--precision bf16-mixed]
+    python bench/gpu_uraft.py --out DIR [--losses us cyclic fa_cyclic] [--seeds 1 2 3] [--steps-scale K]
+        [--steps STAGE=N ...] [--batch B] [--crop PX] [--workers W] [--precision bf16-mixed]
         [--methods identity mean_field ...] [--cpu] [--train OVERRIDE ...] [--eval OVERRIDE ...]
 
-For each loss and training seed: ``train.py experiment=uraft_phantom loss=<loss> seed=<seed>`` at the given
-length, batch and crop (``--train`` adds Hydra overrides, e.g. ``data.known_motion={}
-loss.known_motion_weight=0.2``, or ``experiment=uraft_distill``), resumed from its ``last.ckpt`` when a run folder
-already holds one. With ``--pretrain-steps N``, each seed first pre-trains on generated textures
-(``experiment=uraft_pretrain``, ``DIR/pretrain_seed<k>/``, at ``--crop``) and every run of that seed starts from its
-``last.ckpt`` at ``--finetune-lr`` (docs/registration.md, "Pre-training on generated textures"). Then one
-``eval.py`` table of every trained network beside ``--methods`` (the default leaves out Demons: SimpleITK is
-not on the GPU machine) on the fresh test set. Writes ``DIR/<loss>_seed<k>/`` (checkpoints, logs), ``DIR/eval/``
-(registration.md, registration_differences.md) and ``DIR/schedule.md`` (what ran and how long).
+For each seed and loss it runs the stages of ``python train.py model=uraft loss=<loss> seed=<seed>``
+(``configs/recipes/uraft.yaml``: pre-training on generated textures, more of it with fluid regions, fine-tuning
+with the loss, distillation and known-motion pairs) into ``DIR/<loss>_seed<k>/<stage>``. The stages before the
+fine-tuning do not depend on the loss (the recipe passes them only the seed and the data): the first loss trains
+them, the other losses' folders link to them. Every stage is resumed from its ``last.ckpt``, and a finished one is
+skipped, so rerunning the command continues where it stopped (:mod:`usflow.cli.recipe`); a folder whose table is
+written holds a finished schedule and is refused.
+
+What a GPU changes is the length: ``--steps-scale K`` multiplies every stage's step count, ``--steps
+pretraining=20000`` sets one stage's; ``--batch``, ``--crop`` and ``--workers`` apply to every stage (default: the
+recipe's batch and crop, no loader workers). ``--train`` overrides reach the fine-tuning, and those naming the data or
+the seed every stage, as on ``train.py``'s command line. Then one ``eval.py`` table of the fine-tuned networks,
+seeds merged per loss (``uraft_<loss>_seed<k>``), beside ``--methods`` (the default leaves out Demons: SimpleITK is
+not on the GPU machine), on the fresh test set. Writes ``DIR/eval/`` (registration.md,
+registration_differences.md) and ``DIR/schedule.md`` (what ran, its steps and minutes).
 
 Mixed precision: the network runs in ``--precision`` (bfloat16 autocast by default); the similarity losses
 always compute in float32 (``usflow.losses.similarity``), where bfloat16 would cancel SSIM's variances.
@@ -24,7 +30,7 @@ minutes); Hydra, OmegaConf and pytorch-msssim travel as wheels::
         --platform manylinux2014_x86_64 -d .whl hydra-core==1.3.2 omegaconf==2.3.0 antlr4-python3-runtime==4.9.3 \\
         pytorch-msssim==1.0.0
     # in the run's command: pip install --no-index --no-deps --target /tmp/site .whl/*.whl; export
-    # PYTHONPATH=/tmp/site:src; python bench/gpu_uraft.py --out $OUT/run
+    # PYTHONPATH=/tmp/site:src; python bench/gpu_uraft.py --out $OUT/run --steps-scale 4 --batch 16 --workers 8
 
 ``--cpu`` runs the same on the CPU (the tests' smoke run: few steps, tiny data via ``--train data.root=...``).
 """
@@ -32,104 +38,98 @@ minutes); Hydra, OmegaConf and pytorch-msssim travel as wheels::
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import time
 from pathlib import Path
 
-
 ROOT = Path(__file__).resolve().parents[1]
 os.environ.setdefault("USFLOW_ROOT", str(ROOT))
+CONFIGS = ROOT / "configs"
 DEFAULT_METHODS = ("identity", "mean_field", "farneback_by_epe", "dis_by_epe", "dis_by_criterion",
                    "classical_chain_by_epe", "classical_chain_by_criterion")
 
 
 def trainer_overrides(args) -> list[str]:
-    """The trainer of every run and of the table: the CPU, or the GPU at ``--precision``."""
+    """The trainer of every stage and of the table: the CPU, or the GPU at ``--precision``."""
     return ["trainer=cpu"] if args.cpu else ["trainer=gpu", f"trainer.precision={args.precision}"]
 
 
-def _run_overrides(args, experiment: str, seed: int, steps: int, name: str, run_dir: Path) -> list[str]:
-    """What every training of the schedule shares: experiment, seed, trainer, length, batch, crop and name;
-    resumed from the run folder's ``last.ckpt`` when there is one."""
-    last = run_dir / "checkpoints" / "last.ckpt"
-    return [
-        f"experiment={experiment}", f"seed={seed}", *trainer_overrides(args), f"trainer.max_steps={steps}",
-        f"trainer.val_check_interval={max(1, steps // 4)}", f"data.batch_size={args.batch}", f"data.train_crop={args.crop}",
-        f"model.name={name}", "test=false", "logger=csv", *([f"ckpt_path={last}"] if last.is_file() else []),
-    ]
+def stage_steps(args, stages, base_steps: list[int]) -> list[int]:
+    """Each stage's step count: ``--steps STAGE=N`` where given, else its recipe count × ``--steps-scale``."""
+    named = dict(_stage_step(item, {s.name for s in stages}) for item in args.steps)
+    return [named.get(s.name, max(1, round(n * args.steps_scale))) for s, n in zip(stages, base_steps)]
 
 
-def pretrain_overrides(args, seed: int, run_dir: Path) -> list[str]:
-    """train.py's overrides for one seed's pre-training on generated textures (``experiment=uraft_pretrain``):
-    of ``--train``, only those naming the data location reach it (validation runs on the dataset's pairs), as
-    in U-RAFT's recipe (:func:`usflow.cli.recipe.passed_to_every_stage`; the seed is the schedule's own)."""
-    from usflow.cli.recipe import passed_to_every_stage
-
-    passed = [o for o in passed_to_every_stage(args.train) if not o.startswith("seed=")]
-    return [*_run_overrides(args, "uraft_pretrain", seed, args.pretrain_steps, f"raft_textures_seed{seed}", run_dir), *passed]
+def _stage_step(item: str, names: set[str]) -> tuple[str, int]:
+    name, _, steps = item.partition("=")
+    if name not in names or not steps.isdigit() or int(steps) < 1:
+        raise SystemExit(f"--steps {item}: expected STAGE=N with STAGE one of {', '.join(sorted(names))} and N >= 1")
+    return name, int(steps)
 
 
-def train_overrides(args, loss: str, seed: int, run_dir: Path, pretrained: Path | None = None) -> list[str]:
-    """train.py's overrides for one run of the schedule, from ``pretrained`` (a pre-training's ``last.ckpt``) at
-    ``--finetune-lr`` when given; resumed from ``last.ckpt`` when there is one."""
-    start = [] if pretrained is None else [
-        f"model.net.pretrained={pretrained}", f"model.optimizer.lr={args.finetune_lr}", f"model.scheduler.max_lr={args.finetune_lr}",
-    ]
-    run = _run_overrides(args, "uraft_phantom", seed, args.steps, f"uraft_{loss}_seed{seed}", run_dir)
-    return [*run, f"loss={loss}", *start, *args.train]
+def gpu_stages(args, stages, base_steps: list[int]):
+    """The recipe's stages with what this script changes appended to each: the trainer, the step count (and a
+    validation every quarter of it), batch, crop, loader workers, and a CSV logger (no TensorBoard there)."""
+    common = [*trainer_overrides(args), "logger=csv", f"data.num_workers={args.workers}",
+              *([f"data.batch_size={args.batch}"] if args.batch else []), *([f"data.train_crop={args.crop}"] if args.crop else [])]
+    return [dataclasses.replace(stage, overrides=(*stage.overrides, *common, f"trainer.max_steps={n}",
+                                                  f"trainer.val_check_interval={max(1, n // 4)}"))
+            for stage, n in zip(stages, stage_steps(args, stages, base_steps))]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", required=True, help="output folder (runs inside it are resumed, never deleted)")
-    parser.add_argument("--losses", nargs="+", default=["us"], choices=["us", "cyclic", "fa_cyclic"])
+    parser.add_argument("--losses", nargs="+", default=["us", "cyclic", "fa_cyclic"], choices=["us", "cyclic", "fa_cyclic"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
-    parser.add_argument("--steps", type=int, default=4000)
-    parser.add_argument("--pretrain-steps", type=int, default=0, help="pre-training steps on generated textures per seed (0: none)")
-    parser.add_argument("--finetune-lr", type=float, default=1.0e-4, help="learning rate of runs started from a pre-training")
-    parser.add_argument("--batch", type=int, default=16)
-    parser.add_argument("--crop", type=int, default=256, help="training crop side, px (the phantom's images are 256)")
+    parser.add_argument("--steps-scale", type=float, default=1.0, help="every stage's step count × this (1: the recipe's)")
+    parser.add_argument("--steps", nargs="*", default=[], metavar="STAGE=N", help="one stage's step count, e.g. pretraining=20000")
+    parser.add_argument("--batch", type=int, default=None, help="batch size of every stage (default: the recipe's)")
+    parser.add_argument("--crop", type=int, default=None, help="training crop side of every stage, px (default: the recipe's)")
+    parser.add_argument("--workers", type=int, default=0, help="data loader workers (the textures are drawn on the CPU)")
     parser.add_argument("--precision", default="bf16-mixed", help="Lightning precision of the network on the GPU")
     parser.add_argument("--methods", nargs="*", default=list(DEFAULT_METHODS), help="eval.py rows beside the networks")
     parser.add_argument("--cpu", action="store_true", help="run on the CPU (smoke runs)")
-    parser.add_argument("--train", nargs="*", default=[], metavar="OVERRIDE", help="more train.py overrides")
+    parser.add_argument("--train", nargs="*", default=[], metavar="OVERRIDE", help="train.py overrides (as on its command line)")
     parser.add_argument("--eval", nargs="*", default=[], metavar="OVERRIDE", help="more eval.py overrides")
     args = parser.parse_args()
-    if args.steps < 1 or args.batch < 1 or args.pretrain_steps < 0:
-        parser.error(f"--steps, --batch, --pretrain-steps: expected >= 1, >= 1, >= 0, got {args.steps}, {args.batch}, {args.pretrain_steps}")
+    if args.steps_scale <= 0 or (args.batch is not None and args.batch < 1) or args.workers < 0:
+        parser.error(f"--steps-scale, --batch, --workers: expected > 0, >= 1, >= 0, got {args.steps_scale}, {args.batch}, {args.workers}")
 
     from usflow.cli.common import compose_config
     from usflow.cli.evaluate import evaluate
+    from usflow.cli.recipe import link_earlier_stages, load_recipe, run_recipe, stage_configs
     from usflow.cli.train import train
 
-    configs = ROOT / "configs"
-
+    recipe = load_recipe(CONFIGS / "recipes" / "uraft.yaml")
     out = Path(args.out)
+    if (out / "eval" / "registration.md").is_file():
+        parser.error(f"--out {out}: holds a finished schedule ({out / 'eval' / 'registration.md'}); choose a new folder")
     out.mkdir(parents=True, exist_ok=True)
-    log = ["| run | steps | minutes |", "|---|---|---|"]
-    checkpoints = []
-    pretrained = {}
-    for seed in args.seeds if args.pretrain_steps else []:
-        run_dir = out / f"pretrain_seed{seed}"
-        start = time.perf_counter()
-        train(compose_config(configs, "train", pretrain_overrides(args, seed, run_dir), run_dir))
-        pretrained[seed] = run_dir / "checkpoints" / "last.ckpt"
-        log.append(f"| {run_dir.name} | {args.pretrain_steps} | {(time.perf_counter() - start) / 60:.1f} |")
-        (out / "schedule.md").write_text("\n".join(log) + "\n")
-    for loss in args.losses:
-        for seed in args.seeds:
+    base_steps = [int(c.trainer.max_steps) for c in stage_configs(CONFIGS, recipe, args.train, out / "plan")]
+    stages = gpu_stages(args, recipe, base_steps)
+    log = ["| run | steps per stage | minutes |", "|---|---|---|"]
+    steps = " + ".join(f"{s.name} {n}" for s, n in zip(stages, stage_steps(args, recipe, base_steps)))
+    checkpoints, names = [], []
+    for seed in args.seeds:
+        for loss in args.losses:
             run_dir = out / f"{loss}_seed{seed}"
+            if loss != args.losses[0]:
+                link_earlier_stages(stages, out / f"{args.losses[0]}_seed{seed}", run_dir)
             start = time.perf_counter()
-            train(compose_config(configs, "train", train_overrides(args, loss, seed, run_dir, pretrained.get(seed)), run_dir))
-            checkpoints.append(run_dir / "checkpoints" / "best.ckpt")
-            log.append(f"| {run_dir.name} | {args.steps} | {(time.perf_counter() - start) / 60:.1f} |")
+            run_recipe("uraft", stages, CONFIGS, [f"loss={loss}", f"seed={seed}", *args.train], run_dir, train)
+            checkpoints.append(run_dir / stages[-1].name / "checkpoints" / "best.ckpt")
+            names.append(f"uraft_{loss}_seed{seed}")
+            log.append(f"| {run_dir.name} | {steps if loss == args.losses[0] else f'{stages[-1].name} (the rest linked)'} "
+                       f"| {(time.perf_counter() - start) / 60:.1f} |")
             (out / "schedule.md").write_text("\n".join(log) + "\n")
-    eval_cfg = compose_config(configs, "eval", [], out / "eval")
+    eval_cfg = compose_config(CONFIGS, "eval", [], out / "eval")
     dropped = [f"~methods.{m}" for m in eval_cfg.methods if m not in args.methods]
-    ckpts = "[" + ",".join(str(c) for c in checkpoints) + "]"
     start = time.perf_counter()
-    overrides = [*dropped, *trainer_overrides(args), f"ckpt_path={ckpts}", "callbacks=none", *args.eval]
-    evaluate(compose_config(configs, "eval", overrides, out / "eval"))
+    overrides = [*dropped, *trainer_overrides(args), "callbacks=none", f"ckpt_path=[{','.join(map(str, checkpoints))}]",
+                 f"ckpt_names=[{','.join(names)}]", *args.eval]
+    evaluate(compose_config(CONFIGS, "eval", overrides, out / "eval"))
     log.append(f"| eval | | {(time.perf_counter() - start) / 60:.1f} |")
     (out / "schedule.md").write_text("\n".join(log) + "\n")
     print((out / "schedule.md").read_text())

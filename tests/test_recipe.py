@@ -9,7 +9,7 @@ import pytest
 import torch
 from omegaconf import open_dict
 
-from usflow.cli.recipe import Stage, estimate_minutes, load_recipe, recipe_file, recipe_name, run_recipe, stage_configs, stage_state
+from usflow.cli.recipe import Stage, estimate_minutes, link_earlier_stages, load_recipe, recipe_file, recipe_name, run_recipe, stage_configs, stage_state
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
@@ -126,3 +126,15 @@ def test_a_derived_recipe_names_only_its_base_stages(tmp_path):
     (tmp_path / "recipes" / "bad.yaml").write_text("base: base\nseconds_per_step: {two: 1.0}\n")
     with pytest.raises(ValueError, match="seconds_per_step names 'two', not a stage of 'base'"):
         load_recipe(tmp_path / "recipes" / "bad.yaml")
+
+
+def test_runs_that_differ_only_in_the_fine_tuning_link_the_earlier_stages_of_the_first(tmp_path):
+    first, other = tmp_path / "us_seed1", tmp_path / "cyclic_seed1"
+    (other / "pretraining").mkdir(parents=True)  # a stage already there (the user's) is kept, not replaced
+    (other / "pretraining" / "mine.txt").write_text("kept")
+    link_earlier_stages(URAFT, first, other)
+    assert (other / "pretraining" / "mine.txt").read_text() == "kept" and not (other / "pretraining").is_symlink()
+    assert (other / "pretraining_fluid").resolve() == (first / "pretraining_fluid").resolve()
+    assert not (other / "finetuning").exists()  # the last stage is each run's own
+    pretraining, fluid, finetuning = stage_configs(CONFIGS, URAFT, ["loss=cyclic"], other)
+    assert Path(finetuning.model.net.pretrained).resolve() == (first / "pretraining_fluid" / "checkpoints" / "last.ckpt").resolve()

@@ -124,6 +124,18 @@ def stage_state(cfg: DictConfig) -> str:
     return "done" if step >= int(cfg.trainer.max_steps) else "resume"
 
 
+def link_earlier_stages(stages: list[Stage], source_dir: str | Path, output_dir: str | Path) -> None:
+    """Link every stage but the last of ``output_dir`` to the same stage of ``source_dir``: those stages see only
+    the seed and the data of a command line (:func:`stage_configs`), so runs that differ in anything else (e.g.
+    the loss) train them once. A stage folder already in ``output_dir`` is left as it is."""
+    output_dir = Path(output_dir)
+    output_dir.mkdir(parents=True, exist_ok=True)
+    for stage in stages[:-1]:
+        link = output_dir / stage.name
+        if not link.exists() and not link.is_symlink():
+            link.symlink_to((Path(source_dir) / stage.name).resolve(), target_is_directory=True)
+
+
 def run_recipe(name: str, stages: list[Stage], config_dir: str | Path, user_overrides: list[str], output_dir: str | Path,
                train) -> dict[str, float]:
     """Run ``stages`` in order with ``train`` (:func:`usflow.cli.train.train`), each composed from ``config_dir``'s
