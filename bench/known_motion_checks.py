@@ -1,7 +1,8 @@
 """Does a registrar read motion from the images, or answer with a template? Checks with a known answer.
 
     .venv/bin/python bench/known_motion_checks.py CHECKPOINT ... [--classical farneback dis] [--out FILE.md]
-        [--frames real|validation|fluid_textures] [--threads 1] [--figure FILE.png] [--shift-gain PX ...] [--shift-parts]
+        [--frames real|validation|fluid_textures] [--threads 1] [--figure FILE.png] [--shift-gain PX ...]
+        [--translation-error PX ...] [--shift-parts]
         [--input-scale K] [--anechoic]
 
 For each registrar (a usflow checkpoint or weights file: a network or a pipeline, ``FILE@K`` for stage ``K``
@@ -18,7 +19,10 @@ a choice may look at, too). Prints a Markdown table
 ``--figure``: per registrar, the motion |u| it reports between two identical copies of the first frame
 (a template shows as structure where there should be none). ``--shift-gain PX ...``: also, per registrar, the
 median motion it reports for a constant shift of each PX, lateral and axial, divided by PX (mean over frames;
-1 reads the shift exactly, below 1 shrinks it: :func:`usflow.eval.known_motion.shift_gain`). ``--shift-parts``:
+1 reads the shift exactly, below 1 shrinks it: :func:`usflow.eval.known_motion.shift_gain`). ``--translation-error
+PX ...``: also the mean error of a constant shift of each PX, lateral and axial (flat in PX for a registrar that
+matches the images; growing with it where the gain varies over the image: :func:`usflow.eval.known_motion.
+translation_error`). ``--shift-parts``:
 also the (+2, −1) px shift's error split into its bias (the median flow's miss) and its spread (the flow's
 departure from a constant), and how closely that departure follows the flow reported between identical copies
 (:func:`usflow.eval.known_motion.shift_error_parts`; nan where either flow is constant). ``--input-scale K``: every
@@ -44,7 +48,7 @@ import torch.nn.functional as F  # noqa: E402
 
 from usflow.data.textures import random_ultrasound_texture  # noqa: E402
 from usflow.eval.known_motion import (AXES, CHECKS, identical_motion_by_echo, known_motion_checks,  # noqa: E402
-                                      shift_error_parts, shift_gain)
+                                      shift_error_parts, shift_gain, translation_error)
 from usflow.eval.statistics import nan_mean  # noqa: E402
 from usflow.flow import flow_to_numpy  # noqa: E402
 from usflow.registration import CLASSICAL, load_registrar, read_checkpoint  # noqa: E402
@@ -158,6 +162,8 @@ def main() -> None:
     parser.add_argument("--figure", default=None, help="also draw the identical-frame motion of each registrar here")
     parser.add_argument("--shift-gain", nargs="*", type=float, default=[], metavar="PX",
                         help="also the reported / true motion of constant shifts of PX, lateral and axial")
+    parser.add_argument("--translation-error", nargs="*", type=float, default=[], metavar="PX",
+                        help="also the mean error |u - s| of constant shifts of PX, lateral and axial")
     parser.add_argument("--shift-parts", action="store_true",
                         help="also split the shift error into the shift misread as a whole and the flow's spread")
     parser.add_argument("--anechoic", action="store_true",
@@ -167,8 +173,9 @@ def main() -> None:
     args = parser.parse_args()
     if args.input_scale < 1:
         parser.error(f"--input-scale {args.input_scale}: expected a whole factor >= 1")
-    if any(px == 0 for px in args.shift_gain):
-        parser.error(f"--shift-gain {args.shift_gain}: expected non-zero shifts in px")
+    for option, shifts in (("--shift-gain", args.shift_gain), ("--translation-error", args.translation_error)):
+        if any(px == 0 for px in shifts):
+            parser.error(f"{option} {shifts}: expected non-zero shifts in px")
     for given in (args.out, args.figure):
         if given and Path(given).exists():
             parser.error(f"--out, --figure {given}: exists; name a new file")
@@ -195,6 +202,15 @@ def main() -> None:
             for axis in AXES:
                 gains = [np.mean([shift_gain(net, image, px, axis) for image in images.values()]) for px in args.shift_gain]
                 lines.append(f"| {name} | {axis} | " + " | ".join(f"{g:.2f}" for g in gains) + " |")
+                print(lines[-1], flush=True)
+    if args.translation_error:
+        lines += ["", f"Mean error |u - s| (px) of a constant shift s (mean over the {len(images)} frames).", "",
+                  "| registrar | axis | " + " | ".join(f"{px:g} px" for px in args.translation_error) + " |",
+                  "|---|---|" + "---|" * len(args.translation_error)]
+        for name, net in nets.items():
+            for axis in AXES:
+                errors = [np.mean([translation_error(net, image, px, axis) for image in images.values()]) for px in args.translation_error]
+                lines.append(f"| {name} | {axis} | " + " | ".join(f"{e:.3f}" for e in errors) + " |")
                 print(lines[-1], flush=True)
     if args.shift_parts:
         lines += ["", f"The shift error's parts (px, mean over the {len(images)} frames): bias |median flow - shift|, "

@@ -41,10 +41,12 @@ def test_table_of_classical_and_trained_registrars(checks, tmp_path):
         checks("--classical", "identity", "--out", str(out))  # never overwritten
 
 
-def test_shift_parts_and_upsampled_inputs(checks, tmp_path):
+def test_shift_parts_translation_errors_and_upsampled_inputs(checks, tmp_path):
     out = tmp_path / "parts.md"
-    checks("--classical", "identity", "farneback", "--shift-parts", "--input-scale", "2", "--out", str(out))
+    checks("--classical", "identity", "farneback", "--shift-parts", "--translation-error", "1", "-3", "--input-scale", "2",
+           "--out", str(out))
     text = out.read_text()
+    assert "| identity | lateral | 1.000 | 3.000 |" in text and "| identity | axial | 1.000 | 3.000 |" in text
     parts = {line.split("|")[1].strip(): [float(c) for c in line.split("|")[2:-1]]
              for line in text.split("bias |median flow")[1].splitlines() if line.startswith("| ") and "registrar" not in line}
     assert "upsampled 2x" in text and set(parts) == {"identity", "farneback"}
@@ -53,6 +55,8 @@ def test_shift_parts_and_upsampled_inputs(checks, tmp_path):
     assert parts["farneback"][0] < 0.2 and parts["farneback"][1] < 0.5  # the motion is brought back to the frames' pixels
     with pytest.raises(SystemExit):
         checks("--classical", "identity", "--input-scale", "0")
+    with pytest.raises(SystemExit):
+        checks("--classical", "identity", "--translation-error", "0")
 
 
 def test_fluid_texture_frames_are_fixed_and_hold_an_anechoic_region(checks, monkeypatch, tmp_path):

@@ -7,7 +7,7 @@ from scipy.ndimage import gaussian_filter
 
 from usflow.baselines import FarnebackRegistrar, IdentityRegistrar
 from usflow.eval.known_motion import (CHECKS, identical_motion_by_echo, known_motion_checks, shift_error_parts, shift_gain,
-                                      smooth_warp)
+                                      smooth_warp, translation_error)
 
 
 def _frame(seed=0, shape=(96, 112)):
@@ -61,6 +61,26 @@ def test_shift_gain_is_one_for_a_registrar_that_reads_the_shift_and_shows_a_shri
     assert abs(shift_gain(Halves(), frame, 2.0, "lateral") - 0.5) < 0.05
     with pytest.raises(ValueError, match="axis"):
         shift_gain(IdentityRegistrar(), frame, 2.0, "depth")
+
+
+def test_translation_error_stays_flat_for_a_registrar_that_matches_and_grows_for_one_with_a_varying_gain():
+    frame = _frame(5)
+
+    class PatchyGain(torch.nn.Module):  # reads the motion at a gain of 0.8 on the left half and 1.2 on the right
+        def forward(self, deformed, reference):
+            flow = FarnebackRegistrar()(deformed, reference)
+            gain = torch.ones_like(flow)
+            gain[..., : flow.shape[-1] // 2], gain[..., flow.shape[-1] // 2:] = 0.8, 1.2
+            return flow * gain
+
+    for axis in ("lateral", "axial"):
+        exact = [translation_error(FarnebackRegistrar(), frame, px, axis) for px in (1.0, 4.0)]
+        assert max(exact) < 0.2
+        patchy = [translation_error(PatchyGain(), frame, px, axis) for px in (1.0, 4.0)]
+        assert abs(patchy[0] - 0.2) < 0.1 and abs(patchy[1] - 0.8) < 0.15  # a fifth of the shift, whatever its size
+        assert abs(translation_error(IdentityRegistrar(), frame, -3.0, axis) - 3.0) < 1e-5
+    with pytest.raises(ValueError, match="axis"):
+        translation_error(IdentityRegistrar(), frame, 0.0, "lateral")
 
 
 def test_shift_error_parts_tell_a_misread_shift_from_a_flow_that_strays():

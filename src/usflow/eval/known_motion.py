@@ -88,16 +88,14 @@ def shift_error_parts(registrar, image: np.ndarray, *, shift_px: tuple[float, fl
 
     The shift error is at most ``bias_px + spread_px`` (triangle inequality): the larger part says which to fix."""
     reference = _unit_frame(image)
-    shift = _constant(reference.shape, shift_px)
-    keep = _inner(reference.shape, margin) & source_inside(shift)
-    flow = _registered(registrar, warp(reference, shift), reference)[keep]
+    flow, keep = _shifted_flow(registrar, reference, shift_px, margin)
     median = np.median(flow, axis=0)
     departure = flow - median
     invented = _registered(registrar, reference, reference)[keep]
     departure_c, invented_c = departure - departure.mean(axis=0), invented - invented.mean(axis=0)  # per component
     norms = np.sqrt((departure_c ** 2).sum() * (invented_c ** 2).sum())
     follows = float((departure_c * invented_c).sum() / norms) if norms > 0 else np.nan
-    return {"bias_px": float(np.linalg.norm(median - shift[0, 0])),
+    return {"bias_px": float(np.linalg.norm(median - np.asarray(shift_px, np.float32))),
             "spread_px": float(np.linalg.norm(departure, axis=-1).mean()),
             "spread_follows_identical": follows}
 
@@ -127,14 +125,36 @@ def shift_gain(registrar, image: np.ndarray, shift_px: float, axis: str, *, marg
     ``image`` ``(H, W)`` moved by a constant ``shift_px`` along that axis (1: the shift read exactly; below 1:
     shrunk towards zero motion, e.g. by a prior learnt from compressions that move tissue mostly axially).
     Pixels ``margin`` px inside the image whose source lies inside it."""
+    flow, _ = _shifted_flow(registrar, _unit_frame(image), _along(axis, shift_px), margin)
+    return float(np.median(flow[:, AXES[axis]]) / shift_px)
+
+
+@torch.no_grad()
+def translation_error(registrar, image: np.ndarray, shift_px: float, axis: str, *, margin: int = 8) -> float:
+    """Mean |u − s| in px for a copy of ``image`` ``(H, W)`` moved by a constant ``shift_px`` along ``axis``
+    ("lateral": x, "axial": y), over the pixels ``margin`` px inside the image whose source lies inside it: the
+    shift error of :func:`known_motion_checks` at another size of motion. A registrar that matches the images
+    misses a whole-image translation by a constant amount; one whose error grows with the shift reads motion
+    at a gain that varies over the image."""
+    flow, _ = _shifted_flow(registrar, _unit_frame(image), _along(axis, shift_px), margin)
+    return float(np.linalg.norm(flow - np.asarray(_along(axis, shift_px), np.float32), axis=-1).mean())
+
+
+def _along(axis: str, shift_px: float) -> tuple[float, float]:
+    """The shift (dx, dy) of ``shift_px`` along ``axis``; one line naming both if either is off."""
     if axis not in AXES or shift_px == 0:
         raise ValueError(f"axis, shift_px: expected one of {', '.join(AXES)} and a non-zero shift, got {axis!r}, {shift_px}")
-    reference = _unit_frame(image)
     vector = [0.0, 0.0]
     vector[AXES[axis]] = shift_px
-    shift = _constant(reference.shape, tuple(vector))
-    flow = _registered(registrar, warp(reference, shift), reference)
-    return float(np.median(flow[_inner(reference.shape, margin) & source_inside(shift), AXES[axis]]) / shift_px)
+    return vector[0], vector[1]
+
+
+def _shifted_flow(registrar, reference: np.ndarray, shift_px: tuple[float, float], margin: int) -> tuple[np.ndarray, np.ndarray]:
+    """The flow ``(N, 2)`` that ``registrar`` reports for ``reference`` ``(H, W)`` moved by the constant ``shift_px``
+    = (dx, dy), at the ``N`` pixels ``margin`` px inside the image whose source lies inside it; and that mask ``(H, W)``."""
+    shift = _constant(reference.shape, shift_px)
+    keep = _inner(reference.shape, margin) & source_inside(shift)
+    return _registered(registrar, warp(reference, shift), reference)[keep], keep
 
 
 def _unit_frame(image: np.ndarray) -> np.ndarray:
