@@ -2,8 +2,7 @@
 
     .venv/bin/python bench/known_motion_checks.py CHECKPOINT ... [--classical farneback dis] [--out FILE.md]
         [--frames real|validation|fluid_textures] [--threads 1] [--figure FILE.png] [--shift-gain PX ...]
-        [--translation-error PX ...] [--shift-parts]
-        [--input-scale K] [--anechoic]
+        [--translation-error PX ...] [--shift-parts] [--input-scale K] [--anechoic] [--iterations N]
 
 For each registrar (a usflow checkpoint or weights file: a network or a pipeline, ``FILE@K`` for stage ``K``
 of a pipeline alone; or a classical method by name) and each frame, :func:`usflow.eval.known_motion.known_motion_checks`: mean |u| between two identical
@@ -28,6 +27,7 @@ departure from a constant), and how closely that departure follows the flow repo
 (:func:`usflow.eval.known_motion.shift_error_parts`; nan where either flow is constant). ``--input-scale K``: every
 registrar runs on both frames upsampled K× and its flow is brought back, so each motion is K× larger in the
 registrar's own pixels (does a dead zone belong to the images, or to the registrar's pixel grid?).
+``--iterations N``: every network runs N update iterations instead of its trained count.
 ``--anechoic``: also the motion reported between identical copies on each frame's anechoic pixels (fluid,
 shadow) and on the rest (:func:`usflow.eval.known_motion.identical_motion_by_echo`): where a template lives.
 """
@@ -95,12 +95,13 @@ def registrar_names(specs: list[str]) -> list[str]:
     return [f"{name} ({spec})" if names.count(name) > 1 else name for name, spec in zip(names, specs)]
 
 
-def build(spec: str) -> torch.nn.Module:
-    """A classical method by name, a registrar from its file, or stage ``K`` of a pipeline file (``FILE@K``)."""
+def build(spec: str, num_iters: int | None = None) -> torch.nn.Module:
+    """A classical method by name, a registrar from its file, or stage ``K`` of a pipeline file (``FILE@K``);
+    ``num_iters``: a network's update iterations at test time (``None``: as trained)."""
     if spec in CLASSICAL:
         return CLASSICAL[spec]()
     path, _, stage = spec.partition("@")
-    net = load_registrar(path)
+    net = load_registrar(path, num_iters=num_iters)
     return net.stages[int(stage)] if stage else net
 
 
@@ -170,7 +171,11 @@ def main() -> None:
                         help="also the identical-frame motion on the frames' anechoic pixels and on the rest")
     parser.add_argument("--input-scale", type=int, default=1, metavar="K",
                         help="run every registrar on the frames upsampled K times (motions K times larger in its pixels)")
+    parser.add_argument("--iterations", type=int, default=None, metavar="N",
+                        help="run every network with N update iterations (default: its trained count)")
     args = parser.parse_args()
+    if args.iterations is not None and args.iterations < 1:
+        parser.error(f"--iterations {args.iterations}: expected at least 1")
     if args.input_scale < 1:
         parser.error(f"--input-scale {args.input_scale}: expected a whole factor >= 1")
     for option, shifts in (("--shift-gain", args.shift_gain), ("--translation-error", args.translation_error)):
@@ -183,12 +188,14 @@ def main() -> None:
     images = frames(args.frames)
     header = ["registrar", *[f"{c} (mean)" for c in CHECKS], *[f"{c} (worst)" for c in CHECKS]]
     scaled = f", each registrar run on them upsampled {args.input_scale}x" if args.input_scale > 1 else ""
+    scaled += f", each network with {args.iterations} update iterations" if args.iterations else ""
     lines = [f"Known-answer checks on {len(images)} {args.frames} frames (px){scaled}.", "",
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     specs = [*args.classical, *args.checkpoints]
     nets = {}
     for name, spec in zip(registrar_names(specs), specs):
-        net = nets[name] = Memoized(build(spec) if args.input_scale == 1 else Upsampled(build(spec), args.input_scale))
+        registrar = build(spec, args.iterations)
+        net = nets[name] = Memoized(registrar if args.input_scale == 1 else Upsampled(registrar, args.input_scale))
         results = [known_motion_checks(net, image) for image in images.values()]
         means = [np.mean([r[c] for r in results]) for c in CHECKS]
         worst = [np.max([r[c] for r in results]) for c in CHECKS]

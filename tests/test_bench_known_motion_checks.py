@@ -29,14 +29,16 @@ def test_table_of_classical_and_trained_registrars(checks, tmp_path):
     twin.mkdir()
     twin = save_registrar(RAFTRegistrar(num_iters=1), twin / "net.pt")  # the same name as net: told apart by file
     checks(net, f"{chain}@0", str(twin), "--classical", "identity", "--out", str(out), "--figure",
-           str(tmp_path / "identical.png"), "--shift-gain", "2")
+           str(tmp_path / "identical.png"), "--shift-gain", "2", "--iterations", "2")
     lines = [line for line in out.read_text().splitlines() if line.startswith("| ") and "registrar" not in line]
     gains = [line for line in lines if "| lateral |" in line or "| axial |" in line]
     rows = {line.split("|")[1].strip(): [float(c) for c in line.split("|")[2:-1]] for line in lines if line not in gains}
     assert len(gains) == 8 and "| identity | lateral | 0.00 |" in gains  # 4 registrars × 2 axes
     assert set(rows) == {"identity", f"net ({net})", f"net ({twin})", "chain, stage 0 alone"}
     assert rows["identity"][:2] == [0.0, 0.0] and rows["identity"][2] > 2.0  # no motion found: the shift's whole size
-    assert "3 real frames" in out.read_text() and (tmp_path / "identical.png").stat().st_size > 1000
+    assert "3 real frames (px), each network with 2 update iterations." in out.read_text()
+    assert (tmp_path / "identical.png").stat().st_size > 1000
+    assert checks.module.build(str(net), 3).num_iters == 3 and checks.module.build(str(net)).num_iters == 1
     with pytest.raises(SystemExit):
         checks("--classical", "identity", "--out", str(out))  # never overwritten
 
