@@ -153,6 +153,20 @@ def identical_frame_figure(nets: dict[str, torch.nn.Module], image: np.ndarray, 
     plt.close(fig)
 
 
+def shift_table(nets: dict, images: dict[str, np.ndarray], shifts: list[float], measure, number: str, caption: str) -> list[str]:
+    """Table lines of ``measure(registrar, image, px, axis)`` (mean over ``images``) for every registrar, axis and
+    shift in ``shifts``, each number formatted by ``number``, under ``caption`` (``{n}``: the number of frames);
+    each row is printed as it is done."""
+    lines = ["", caption.format(n=len(images)), "", "| registrar | axis | " + " | ".join(f"{px:g} px" for px in shifts) + " |",
+             "|---|---|" + "---|" * len(shifts)]
+    for name, net in nets.items():
+        for axis in AXES:
+            values = [np.mean([measure(net, image, px, axis) for image in images.values()]) for px in shifts]
+            lines.append(f"| {name} | {axis} | " + " | ".join(number.format(v) for v in values) + " |")
+            print(lines[-1], flush=True)
+    return lines
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("checkpoints", nargs="*", help="usflow checkpoints or weights files")
@@ -202,23 +216,11 @@ def main() -> None:
         lines.append("| " + " | ".join([name, *(f"{v:.3f}" for v in (*means, *worst))]) + " |")
         print(lines[-1], flush=True)
     if args.shift_gain:
-        lines += ["", f"Reported / true motion of a constant shift (median over pixels, mean over the {len(images)} frames).", "",
-                  "| registrar | axis | " + " | ".join(f"{px:g} px" for px in args.shift_gain) + " |",
-                  "|---|---|" + "---|" * len(args.shift_gain)]
-        for name, net in nets.items():
-            for axis in AXES:
-                gains = [np.mean([shift_gain(net, image, px, axis) for image in images.values()]) for px in args.shift_gain]
-                lines.append(f"| {name} | {axis} | " + " | ".join(f"{g:.2f}" for g in gains) + " |")
-                print(lines[-1], flush=True)
+        lines += shift_table(nets, images, args.shift_gain, shift_gain, "{:.2f}",
+                             "Reported / true motion of a constant shift (median over pixels, mean over the {n} frames).")
     if args.translation_error:
-        lines += ["", f"Mean error |u - s| (px) of a constant shift s (mean over the {len(images)} frames).", "",
-                  "| registrar | axis | " + " | ".join(f"{px:g} px" for px in args.translation_error) + " |",
-                  "|---|---|" + "---|" * len(args.translation_error)]
-        for name, net in nets.items():
-            for axis in AXES:
-                errors = [np.mean([translation_error(net, image, px, axis) for image in images.values()]) for px in args.translation_error]
-                lines.append(f"| {name} | {axis} | " + " | ".join(f"{e:.3f}" for e in errors) + " |")
-                print(lines[-1], flush=True)
+        lines += shift_table(nets, images, args.translation_error, translation_error, "{:.3f}",
+                             "Mean error |u - s| (px) of a constant shift s (mean over the {n} frames).")
     if args.shift_parts:
         lines += ["", f"The shift error's parts (px, mean over the {len(images)} frames): bias |median flow - shift|, "
                   "spread mean |u - median flow|, and the correlation of u - median flow with the flow between "
