@@ -133,9 +133,9 @@ def shift_gain(registrar, image: np.ndarray, shift_px: float, axis: str, *, marg
 def translation_error(registrar, image: np.ndarray, shift_px: float, axis: str, *, margin: int = 8) -> float:
     """Mean |u − s| in px for a copy of ``image`` ``(H, W)`` moved by a constant ``shift_px`` along ``axis``
     ("lateral": x, "axial": y), over the pixels ``margin`` px inside the image whose source lies inside it: the
-    shift error of :func:`known_motion_checks` at another size of motion. A registrar that matches the images
-    misses a whole-image translation by a constant amount; one whose error grows with the shift reads motion
-    at a gain that varies over the image."""
+    shift error of :func:`known_motion_checks` at another size of motion. Read over several sizes: an error
+    that grows in proportion to the shift is a gain (the motion read a fixed share too short or too long); one
+    that stays flat is a floor of the registrar's precision, whatever the motion."""
     flow, _ = _shifted_flow(registrar, _unit_frame(image), _along(axis, shift_px), margin)
     return float(np.linalg.norm(flow - np.asarray(_along(axis, shift_px), np.float32), axis=-1).mean())
 
