@@ -68,14 +68,15 @@ def _stage_step(item: str, names: set[str]) -> tuple[str, int]:
     return name, int(steps)
 
 
-def gpu_stages(args, stages, base_steps: list[int]):
-    """The recipe's stages with what this script changes appended to each: the trainer, the step count (and a
-    validation every quarter of it), batch, crop, loader workers, and a CSV logger (no TensorBoard there)."""
+def gpu_stages(args, stages, steps: list[int]):
+    """The recipe's stages with what this script changes appended to each: the trainer, the step count ``steps``
+    (:func:`stage_steps`; and a validation every quarter of it), batch, crop, loader workers, and a CSV logger
+    (no TensorBoard there)."""
     common = [*trainer_overrides(args), "logger=csv", f"data.num_workers={args.workers}",
               *([f"data.batch_size={args.batch}"] if args.batch else []), *([f"data.train_crop={args.crop}"] if args.crop else [])]
     return [dataclasses.replace(stage, overrides=(*stage.overrides, *common, f"trainer.max_steps={n}",
                                                   f"trainer.val_check_interval={max(1, n // 4)}"))
-            for stage, n in zip(stages, stage_steps(args, stages, base_steps))]
+            for stage, n in zip(stages, steps)]
 
 
 def main() -> None:
@@ -108,9 +109,10 @@ def main() -> None:
         parser.error(f"--out {out}: holds a finished schedule ({out / 'eval' / 'registration.md'}); choose a new folder")
     out.mkdir(parents=True, exist_ok=True)
     base_steps = [int(c.trainer.max_steps) for c in stage_configs(CONFIGS, recipe, args.train, out / "plan")]
-    stages = gpu_stages(args, recipe, base_steps)
+    counts = stage_steps(args, recipe, base_steps)
+    stages = gpu_stages(args, recipe, counts)
     log = ["| run | steps per stage | minutes |", "|---|---|---|"]
-    steps = " + ".join(f"{s.name} {n}" for s, n in zip(stages, stage_steps(args, recipe, base_steps)))
+    steps = " + ".join(f"{s.name} {n}" for s, n in zip(stages, counts))
     checkpoints, names = [], []
     for seed in args.seeds:
         for loss in args.losses:

@@ -44,7 +44,7 @@ def test_smoke_schedule_trains_the_recipe_per_loss_and_writes_one_table(schedule
 def test_each_stage_gets_the_trainer_its_length_and_a_validation_every_quarter(schedule):
     recipe = load_recipe(schedule.module.CONFIGS / "recipes" / "uraft.yaml")
     args = Namespace(cpu=False, precision="bf16-mixed", steps_scale=4.0, steps=["finetuning=1000"], batch=16, crop=None, workers=8)
-    stages = schedule.module.gpu_stages(args, recipe, [1800, 1200, 400])
+    stages = schedule.module.gpu_stages(args, recipe, schedule.module.stage_steps(args, recipe, [1800, 1200, 400]))
     assert [s.name for s in stages] == list(STAGES)
     pretraining, fluid, finetuning = (s.overrides for s in stages)
     assert pretraining[: len(recipe[0].overrides)] == recipe[0].overrides  # the recipe's own settings, then ours
