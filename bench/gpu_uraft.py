@@ -1,12 +1,13 @@
 """U-RAFT's recipe on one GPU, for every loss and seed, then its registration table: the one script a GPU session runs.
 
-    python bench/gpu_uraft.py --out DIR [--losses us cyclic fa_cyclic] [--seeds 1 2 3] [--steps-scale K]
+    python bench/gpu_uraft.py --out DIR [--recipe uraft] [--losses us cyclic fa_cyclic] [--seeds 1 2 3] [--steps-scale K]
         [--steps STAGE=N ...] [--batch B] [--crop PX] [--workers W] [--precision bf16-mixed]
         [--methods identity mean_field ...] [--cpu] [--train OVERRIDE ...] [--eval OVERRIDE ...]
 
 For each seed and loss it runs the stages of ``python train.py model=uraft loss=<loss> seed=<seed>``
 (``configs/recipes/uraft.yaml``: pre-training on generated textures, more of it with fluid regions, fine-tuning
-with the loss, distillation and known-motion pairs) into ``DIR/<loss>_seed<k>/<stage>``. The stages before the
+with the loss, distillation and known-motion pairs; ``--recipe uraft_long``: 2400 more pre-training steps) into
+``DIR/<loss>_seed<k>/<stage>``. The stages before the
 fine-tuning do not depend on the loss (the recipe passes them only the seed and the data): the first loss trains
 them, the other losses' folders link to them. Every stage is resumed from its ``last.ckpt``, and a finished one is
 skipped, so rerunning the command continues where it stopped (:mod:`usflow.cli.recipe`); a folder whose table is
@@ -82,6 +83,7 @@ def gpu_stages(args, stages, steps: list[int]):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", required=True, help="output folder (runs inside it are resumed, never deleted)")
+    parser.add_argument("--recipe", default="uraft", help="the recipe: configs/recipes/<name>.yaml (uraft, uraft_long) or a path")
     parser.add_argument("--losses", nargs="+", default=["us", "cyclic", "fa_cyclic"], choices=["us", "cyclic", "fa_cyclic"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
     parser.add_argument("--steps-scale", type=float, default=1.0, help="every stage's step count × this (1: the recipe's)")
@@ -100,10 +102,13 @@ def main() -> None:
 
     from usflow.cli.common import compose_config
     from usflow.cli.evaluate import evaluate
-    from usflow.cli.recipe import link_earlier_stages, load_recipe, run_recipe, stage_configs
+    from usflow.cli.recipe import link_earlier_stages, load_recipe, recipe_file, run_recipe, stage_configs
     from usflow.cli.train import train
 
-    recipe = load_recipe(CONFIGS / "recipes" / "uraft.yaml")
+    try:
+        recipe = load_recipe(recipe_file(args.recipe, CONFIGS))
+    except (FileNotFoundError, ValueError) as error:
+        parser.error(f"--recipe {args.recipe}: {error}")
     out = Path(args.out)
     if (out / "eval" / "registration.md").is_file():
         parser.error(f"--out {out}: holds a finished schedule ({out / 'eval' / 'registration.md'}); choose a new folder")
@@ -120,7 +125,7 @@ def main() -> None:
             if loss != args.losses[0]:
                 link_earlier_stages(stages, out / f"{args.losses[0]}_seed{seed}", run_dir)
             start = time.perf_counter()
-            run_recipe("uraft", stages, CONFIGS, [f"loss={loss}", f"seed={seed}", *args.train], run_dir, train)
+            run_recipe(args.recipe, stages, CONFIGS, [f"loss={loss}", f"seed={seed}", *args.train], run_dir, train)
             checkpoints.append(run_dir / stages[-1].name / "checkpoints" / "best.ckpt")
             names.append(f"uraft_{loss}_seed{seed}")
             log.append(f"| {run_dir.name} | {steps if loss == args.losses[0] else f'{stages[-1].name} (the rest linked)'} "

@@ -54,3 +54,9 @@ def test_each_stage_gets_the_trainer_its_length_and_a_validation_every_quarter(s
     assert not any(o.startswith("data.train_crop=") for o in pretraining)  # no --crop: the recipe's crop
     with pytest.raises(SystemExit, match="--steps warmup=5: expected STAGE=N with STAGE one of finetuning, pretraining"):
         schedule.module.stage_steps(Namespace(steps=["warmup=5"], steps_scale=1.0), recipe, [1800, 1200, 400])
+
+
+def test_the_long_recipe_sets_its_third_pre_training_stage_by_name(schedule):
+    recipe = load_recipe(schedule.module.CONFIGS / "recipes" / "uraft_long.yaml")
+    args = Namespace(steps=["pretraining_more=9000"], steps_scale=2.0)
+    assert schedule.module.stage_steps(args, recipe, [1800, 1200, 2400, 400]) == [3600, 2400, 9000, 800]

@@ -128,6 +128,35 @@ def test_a_derived_recipe_names_only_its_base_stages(tmp_path):
         load_recipe(tmp_path / "recipes" / "bad.yaml")
 
 
+def test_a_derived_recipe_inserts_its_own_stages_after_the_named_one(tmp_path):
+    (tmp_path / "recipes").mkdir()
+    (tmp_path / "recipes" / "base.yaml").write_text(
+        "stages: [{name: one, overrides: [a=1], seconds_per_step: 2.0}, {name: two, overrides: [a=2], seconds_per_step: 3.0}]\n")
+    (tmp_path / "recipes" / "mine.yaml").write_text(
+        "base: base\ninsert_after: one\nstages: [{name: more, overrides: [a=9], seconds_per_step: 1.0}]\noverrides: [b=2]\n")
+    stages = load_recipe(tmp_path / "recipes" / "mine.yaml")
+    assert [(s.name, s.overrides, s.seconds_per_step) for s in stages] == [
+        ("one", ("a=1", "b=2"), 2.0), ("more", ("a=9", "b=2"), 1.0), ("two", ("a=2", "b=2"), 3.0)]
+    (tmp_path / "recipes" / "bad.yaml").write_text("base: base\ninsert_after: three\nstages: []\n")
+    with pytest.raises(ValueError, match=r"bad.yaml: 'stages' \(a list\) go after 'insert_after', one of the stages of 'base'"):
+        load_recipe(tmp_path / "recipes" / "bad.yaml")
+
+
+def test_the_long_recipe_continues_the_fluid_pre_training_before_the_fine_tuning(tmp_path):
+    long = load_recipe(recipe_file("uraft_long", CONFIGS))
+    assert [s.name for s in long] == ["pretraining", "pretraining_fluid", "pretraining_more", "finetuning"]
+    configs = stage_configs(CONFIGS, long, ["model=uraft", "loss=fa_cyclic", "seed=2"], tmp_path)
+    shared = stage_configs(CONFIGS, URAFT, ["model=uraft", "loss=fa_cyclic", "seed=2"], tmp_path)
+    more = configs[2]
+    assert more.model.net.pretrained == str(tmp_path / "pretraining_fluid" / "checkpoints" / "last.ckpt")
+    assert more.trainer.max_steps == 2400 and more.data.fluid_probability == 0.4 and more.seed == 2 and not more.test
+    assert more.loss._target_.endswith("SupervisedFlowLoss")
+    assert configs[3].model.net.pretrained == str(tmp_path / "pretraining_more" / "checkpoints" / "last.ckpt")
+    for mine, theirs in zip([configs[0], configs[1], configs[3]], shared):  # the other stages are uraft.yaml's
+        assert mine.trainer.max_steps == theirs.trainer.max_steps and mine.loss == theirs.loss and mine.data == theirs.data
+    assert round(sum(estimate_minutes(long, configs))) == 191
+
+
 def test_runs_that_differ_only_in_the_fine_tuning_link_the_earlier_stages_of_the_first(tmp_path):
     first, other = tmp_path / "us_seed1", tmp_path / "cyclic_seed1"
     (other / "pretraining").mkdir(parents=True)  # a stage already there (the user's) is kept, not replaced

@@ -51,7 +51,8 @@ def load_recipe(path: str | Path) -> list[Stage]:
     """The stages of a recipe file; one line naming the file and the problem otherwise.
 
     A recipe with ``base: <name>`` is that recipe's stages with its ``overrides`` appended to every stage (e.g.
-    another network trained the same way) and, per stage name, its own ``seconds_per_step``."""
+    another network trained the same way), per stage name its own ``seconds_per_step``, and its own ``stages``
+    inserted after the base's stage ``insert_after`` (e.g. a longer pre-training)."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"recipe {path}: no such file (recipes are configs/recipes/<name>.yaml)")
@@ -61,24 +62,37 @@ def load_recipe(path: str | Path) -> list[Stage]:
     stages = raw.get("stages")
     if not isinstance(stages, list) or not stages:
         raise ValueError(f"recipe {path}: expected a non-empty list under 'stages' (or a 'base' recipe)")
-    try:
-        return [Stage(**{**entry, "overrides": tuple(entry["overrides"])}) for entry in stages]
-    except (TypeError, KeyError) as error:
-        raise ValueError(f"recipe {path}: each stage needs name, overrides and seconds_per_step ({error})") from None
+    return _stage_list(path, stages)
 
 
 def _derived_stages(path: Path, raw: dict) -> list[Stage]:
-    """The stages of ``raw["base"]`` (a recipe beside ``path``) with ``raw["overrides"]`` appended to each and
-    ``raw["seconds_per_step"][stage name]`` replacing the base's time per step."""
+    """The stages of ``raw["base"]`` (a recipe beside ``path``) with ``raw["stages"]`` inserted after the stage
+    named ``raw["insert_after"]``, ``raw["overrides"]`` appended to each and ``raw["seconds_per_step"][stage name]``
+    replacing a stage's time per step."""
     extra, timing = raw.get("overrides") or [], raw.get("seconds_per_step") or {}
     if not isinstance(extra, list) or not isinstance(timing, dict):
         raise ValueError(f"recipe {path}: 'overrides' must be a list and 'seconds_per_step' a mapping by stage name")
-    base = load_recipe(recipe_file(str(raw["base"]), path.parent.parent))
-    unknown = sorted(set(timing) - {stage.name for stage in base})
+    stages = load_recipe(recipe_file(str(raw["base"]), path.parent.parent))
+    if "stages" in raw or "insert_after" in raw:
+        names = [stage.name for stage in stages]
+        if raw.get("insert_after") not in names or not isinstance(raw.get("stages"), list):
+            raise ValueError(f"recipe {path}: 'stages' (a list) go after 'insert_after', one of the stages of "
+                             f"{raw['base']!r}: {names}; got {raw.get('insert_after')!r}")
+        at = names.index(raw["insert_after"]) + 1
+        stages = stages[:at] + _stage_list(path, raw["stages"]) + stages[at:]
+    unknown = sorted(set(timing) - {stage.name for stage in stages})
     if unknown:
         raise ValueError(f"recipe {path}: seconds_per_step names {unknown[0]!r}, not a stage of {raw['base']!r}")
     return [dataclasses.replace(stage, overrides=stage.overrides + tuple(extra),
-                                seconds_per_step=float(timing.get(stage.name, stage.seconds_per_step))) for stage in base]
+                                seconds_per_step=float(timing.get(stage.name, stage.seconds_per_step))) for stage in stages]
+
+
+def _stage_list(path: Path, entries: list) -> list[Stage]:
+    """``entries`` (a recipe file's ``stages``) as stages; one line naming ``path`` and the problem otherwise."""
+    try:
+        return [Stage(**{**entry, "overrides": tuple(entry["overrides"])}) for entry in entries]
+    except (TypeError, KeyError) as error:
+        raise ValueError(f"recipe {path}: each stage needs name, overrides and seconds_per_step ({error})") from None
 
 
 def recipe_name(cfg: DictConfig, choices: dict) -> str | None:

@@ -1,0 +1,13 @@
+# U-RAFT's recipe with 1.8 times the pre-training (5400 steps): uraft.yaml's stages and, before the fine-tuning,
+# its fluid stage continued by 2400 steps with a fresh one-cycle schedule (warm-up to lr 4e-4, then annealed).
+# The longer pre-training lowers the network's precision floor on known shifts (docs/registration.md, "A precision
+# floor"). `python train.py model=uraft loss=fa_cyclic recipe=uraft_long`; about 3 h 15 min on 2 CPU threads
+# (resumable), or bench/gpu_uraft.py --recipe uraft_long.
+base: uraft
+insert_after: pretraining_fluid
+stages:
+  # 3. more of stage 2, from its end
+  - name: pretraining_more
+    overrides: [experiment=uraft_pretrain, data.fluid_probability=0.4, trainer.max_steps=2400,
+                trainer.val_check_interval=600, test=false]
+    seconds_per_step: 1.73   # 2400 steps in 80 min, mostly 2 threads
