@@ -30,17 +30,19 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) bench/bench_sim.py
 
-# U-RAFT, the network alone, by its recipe (configs/recipes/uraft.yaml, docs/registration.md; ~2 h on 2 CPU
-# cores): pre-training on generated textures, then fine-tuning on the phantom without ground truth (the loss and
+# U-RAFT, the network alone, by the recipe of weights/uraft.pt (configs/recipes/uraft_long.yaml,
+# docs/registration.md; ~3 h 15 min on 2 CPU cores; URAFT_RECIPE=uraft: the ~2 h one with 3000 pre-training
+# steps): pre-training on generated textures, then fine-tuning on the phantom without ground truth (the loss and
 # seed of weights/uraft.pt: fa_cyclic, seed 2; distillation of DIS, known-motion pairs); its table and its weights
 # file. Rerunning after an interruption continues where it stopped; a finished URAFT_DIR (its uraft.pt) is never
 # written into.
 URAFT_DIR ?= outputs/uraft
 URAFT_LOSS ?= fa_cyclic
 URAFT_SEED ?= 2
+URAFT_RECIPE ?= uraft_long
 uraft: $(STAMP)
 	@test ! -e $(URAFT_DIR)/uraft.pt || { echo "$(URAFT_DIR)/uraft.pt exists: move it away or set URAFT_DIR=<new folder>"; exit 1; }
-	$(PY) train.py model=uraft loss=$(URAFT_LOSS) seed=$(URAFT_SEED) test=false paths.output_dir=$(URAFT_DIR)
+	$(PY) train.py model=uraft loss=$(URAFT_LOSS) seed=$(URAFT_SEED) recipe=$(URAFT_RECIPE) test=false paths.output_dir=$(URAFT_DIR)
 	$(PY) eval.py paths.output_dir=$(URAFT_DIR)/eval ckpt_path=$(URAFT_DIR)/finetuning/checkpoints/best.ckpt
 	$(PY) -c "from usflow.registration import export_weights as e; \
 		print('weights:', e('$(URAFT_DIR)/finetuning/checkpoints/best.ckpt', '$(URAFT_DIR)/uraft.pt', name='uraft'))"

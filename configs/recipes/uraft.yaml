@@ -2,8 +2,9 @@
 # chosen (train.yaml `recipe: auto`; `recipe=null` trains the one job instead). Each stage is a train.py job in
 # <paths.output_dir>/<name>, started from the previous stage's checkpoint; rerunning the command with the same
 # paths.output_dir skips finished stages and resumes an interrupted one (src/usflow/cli/recipe.py).
-# The stages and their settings are those of weights/uraft.pt (loss=fa_cyclic seed=2), chosen on validation by the
-# unsupervised criterion (docs/registration.md, "The shipped network"). seconds_per_step: measured on this
+# The stages and their settings are those of weights/uraft_pretrain3000.pt (loss=fa_cyclic seed=2), chosen on
+# validation by the unsupervised criterion (docs/registration.md, "The shipped network"); weights/uraft.pt is
+# uraft_long.yaml's (these stages and 2400 more pre-training steps). seconds_per_step: measured on this
 # project's 2-core machine; they give the estimate printed before the run.
 stages:
   # 1. supervised pre-training on known-motion pairs of generated textures (no frame of any dataset)
