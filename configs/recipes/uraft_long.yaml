@@ -12,4 +12,4 @@ stages:
   - name: pretraining_more
     overrides: [experiment=uraft_pretrain, data.fluid_probability=0.4, trainer.max_steps=2400,
                 trainer.val_check_interval=600, test=false]
-    seconds_per_step: 1.73   # 2400 steps in 80 min, mostly 2 threads
+    seconds_per_step: 1.73   # 2400 steps in 70 min, 2 threads (seed 3; seed 2: 80 min, partly beside another run)
