@@ -31,7 +31,7 @@ bench: $(STAMP)
 	$(PY) bench/bench_sim.py
 
 # U-RAFT, the network alone, by the recipe of weights/uraft.pt (configs/recipes/uraft_long.yaml,
-# docs/registration.md; ~3 h 15 min on 2 CPU cores; URAFT_RECIPE=uraft: the ~2 h one with 3000 pre-training
+# docs/registration.md; ~3 h 20 min on 2 CPU cores; URAFT_RECIPE=uraft: the ~2 h 10 min one with 3000 pre-training
 # steps): pre-training on generated textures, then fine-tuning on the phantom without ground truth (the loss and
 # seed of weights/uraft.pt: fa_cyclic, seed 2; distillation of DIS, known-motion pairs); its table and its weights
 # file. Rerunning after an interruption continues where it stopped; a finished URAFT_DIR (its uraft.pt) is never

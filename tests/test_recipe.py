@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from omegaconf import open_dict
+from omegaconf import OmegaConf, open_dict
 
 from usflow.cli.recipe import Stage, estimate_minutes, link_earlier_stages, load_recipe, recipe_file, recipe_name, run_recipe, stage_configs, stage_state
 
@@ -39,6 +39,20 @@ def test_the_loss_and_other_settings_reach_the_fine_tuning_and_only_the_seed_and
     assert finetuning.model.net.pretrained == str(tmp_path / "pretraining_fluid" / "checkpoints" / "last.ckpt")
     assert finetuning.data.train_swap == 0.5 and pretraining.model.net.pretrained is None
     assert [round(m) for m in estimate_minutes(URAFT, [pretraining, fluid, finetuning])] == [52, 35, 3]
+
+
+def test_a_stage_can_give_its_time_per_step_by_loss():
+    stage = Stage("finetuning", ("a=1",), seconds_per_step=2.0, seconds_per_step_by_loss={"cyclic": 3.0})
+    runs = [OmegaConf.create({"trainer": {"max_steps": 60}, "loss": {"kind": kind}}) for kind in ("us", "cyclic")]
+    without_loss = OmegaConf.create({"trainer": {"max_steps": 60}, "loss": None})
+    assert estimate_minutes([stage] * 3, [*runs, without_loss]) == [2.0, 3.0, 2.0]
+
+
+def test_a_time_by_loss_that_is_not_a_mapping_gets_one_line(tmp_path):
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text("stages: [{name: one, overrides: [a=1], seconds_per_step: 2.0, seconds_per_step_by_loss: 3.0}]\n")
+    with pytest.raises(ValueError, match=r"r.yaml: seconds_per_step_by_loss must be a mapping by loss kind"):
+        load_recipe(recipe)
 
 
 def _fake_checkpoint(cfg, step):
@@ -154,7 +168,9 @@ def test_the_long_recipe_continues_the_fluid_pre_training_before_the_fine_tuning
     assert configs[3].model.net.pretrained == str(tmp_path / "pretraining_more" / "checkpoints" / "last.ckpt")
     for mine, theirs in zip([configs[0], configs[1], configs[3]], shared):  # the other stages are uraft.yaml's
         assert mine.trainer.max_steps == theirs.trainer.max_steps and mine.loss == theirs.loss and mine.data == theirs.data
-    assert round(sum(estimate_minutes(long, configs))) == 191
+    assert round(sum(estimate_minutes(long, configs))) == 201  # fa_cyclic's fine-tuning: 6.5 s per step
+    with_us = stage_configs(CONFIGS, long, ["model=uraft", "loss=us", "seed=2"], tmp_path)
+    assert round(sum(estimate_minutes(long, with_us))) == 191  # us: 5.0 s per step
 
 
 def test_runs_that_differ_only_in_the_fine_tuning_link_the_earlier_stages_of_the_first(tmp_path):

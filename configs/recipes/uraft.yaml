@@ -21,5 +21,8 @@ stages:
   - name: finetuning
     overrides: [experiment=uraft_distill, data.train_swap=0.5, trainer.max_steps=400, trainer.val_check_interval=100,
                 model.optimizer.lr=1.0e-4, model.scheduler.max_lr=1.0e-4]
-    seconds_per_step: 5.0    # 400 steps and the teacher's flows in 36-40 min, 1 thread, beside another run
+    seconds_per_step: 5.0    # loss=us: 400 steps and the teacher's flows in 36-40 min, 1 thread, beside another run
+    seconds_per_step_by_loss:  # the cyclic losses register each pair twice
+      fa_cyclic: 6.5         # 400 steps and the teacher's flows in 45-46 min, 2 threads (seeds 2 and 3, longer start)
+      cyclic: 6.4            # fa_cyclic's × their ratio timed side by side (2.08 / 2.11 s per step; docs/benchmarks.md)
     setup_minutes: 2.0       # the teacher's flows of the training pairs

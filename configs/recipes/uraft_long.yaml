@@ -3,7 +3,7 @@
 # The longer pre-training lowers the network's precision floor on known shifts (docs/registration.md, "A precision
 # floor"). The recipe of weights/uraft.pt, chosen on validation by the unsupervised criterion over two seeds
 # (docs/registration.md, "The shipped network: longer pre-training"): `python train.py model=uraft loss=fa_cyclic
-# seed=2 recipe=uraft_long` (`make uraft`); about 3 h 15 min on 2 CPU threads (resumable), or bench/gpu_uraft.py
+# seed=2 recipe=uraft_long` (`make uraft`); about 3 h 20 min on 2 CPU threads (resumable), or bench/gpu_uraft.py
 # --recipe uraft_long.
 base: uraft
 insert_after: pretraining_fluid

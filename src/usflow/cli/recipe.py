@@ -12,7 +12,7 @@ it: rerunning the same command with the same ``paths.output_dir`` continues wher
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import torch
@@ -32,12 +32,15 @@ RECIPE_CHOICES = ("model=", "experiment=", "recipe=")
 @dataclass(frozen=True)
 class Stage:
     """One stage: ``overrides`` compose its config; its weights start the next stage through ``hands_on``
-    (``model.net.pretrained`` = this stage's ``checkpoints/<checkpoint>``)."""
+    (``model.net.pretrained`` = this stage's ``checkpoints/<checkpoint>``). ``seconds_per_step_by_loss`` replaces
+    ``seconds_per_step`` when the stage's composed ``loss.kind`` is one of its keys (the cyclic losses register
+    each pair twice)."""
 
     name: str
     overrides: tuple[str, ...]
     seconds_per_step: float
     setup_minutes: float = 0.0
+    seconds_per_step_by_loss: dict[str, float] = field(default_factory=dict)
     checkpoint: str = "last.ckpt"
     hands_on: str = "model.net.pretrained"
 
@@ -90,9 +93,12 @@ def _derived_stages(path: Path, raw: dict) -> list[Stage]:
 def _stage_list(path: Path, entries: list) -> list[Stage]:
     """``entries`` (a recipe file's ``stages``) as stages; one line naming ``path`` and the problem otherwise."""
     try:
-        return [Stage(**{**entry, "overrides": tuple(entry["overrides"])}) for entry in entries]
+        stages = [Stage(**{**entry, "overrides": tuple(entry["overrides"])}) for entry in entries]
     except (TypeError, KeyError) as error:
         raise ValueError(f"recipe {path}: each stage needs name, overrides and seconds_per_step ({error})") from None
+    if not all(isinstance(stage.seconds_per_step_by_loss, dict) for stage in stages):
+        raise ValueError(f"recipe {path}: seconds_per_step_by_loss must be a mapping by loss kind, e.g. {{cyclic: 6.5}}")
+    return stages
 
 
 def recipe_name(cfg: DictConfig, choices: dict) -> str | None:
@@ -125,8 +131,15 @@ def stage_configs(config_dir: str | Path, stages: list[Stage], user_overrides: l
 
 
 def estimate_minutes(stages: list[Stage], configs: list[DictConfig]) -> list[float]:
-    """Minutes per stage on this project's 2-core machine: its steps × the measured seconds per step, plus set-up."""
-    return [s.setup_minutes + s.seconds_per_step * int(c.trainer.max_steps) / 60 for s, c in zip(stages, configs)]
+    """Minutes per stage on this project's 2-core machine: its steps × the seconds per step measured for its
+    loss, plus set-up."""
+    return [s.setup_minutes + _seconds_per_step(s, c) * int(c.trainer.max_steps) / 60 for s, c in zip(stages, configs)]
+
+
+def _seconds_per_step(stage: Stage, cfg: DictConfig) -> float:
+    """The stage's measured seconds per step for the loss its config ``cfg`` trains with."""
+    kind = cfg.loss.get("kind") if cfg.get("loss") is not None else None
+    return float(stage.seconds_per_step_by_loss.get(kind, stage.seconds_per_step))
 
 
 def stage_state(cfg: DictConfig) -> str:
