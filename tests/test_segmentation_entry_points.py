@@ -62,6 +62,18 @@ def test_the_best_checkpoint_rebuilds_the_segmenter(trained):
     assert net.predict(torch.rand(1, 1, 32, 32)).shape == (1, 32, 32)
 
 
+def test_the_command_in_the_table51_recipe_composes_and_runs_the_recipe(tmp_path):
+    """The command seg_table51.yaml's header gives, each swept list at its first value, composes as train.py
+    would and picks the recipe."""
+    lines = (CONFIGS / "recipes" / "seg_table51.yaml").read_text().splitlines()
+    start = next(i for i, line in enumerate(lines) if "python train.py -m" in line)
+    command = " ".join(line.lstrip("# ").rstrip("\\ ") for line in lines[start:start + 2]).split("train.py -m ")[1]
+    overrides = [o.split(",")[0] for o in command.split() if not o.startswith("hydra.")]
+    cfg = compose_config(CONFIGS, "train", overrides, tmp_path)
+    assert cfg.data.train_set == "d2" and cfg.seed == 0
+    assert recipe_name(cfg, {"model": "unet", "experiment": "seg_table51"}) == "seg_table51"
+
+
 def test_table51_from_the_recipe_runs_of_two_training_sets(tmp_path):
     """`train.py -m recipe=seg_table51 data.train_set=d2,d2_d10_kconst seed=0` (each job's stage composed as the recipe
     does), then `eval.py task=segmentation`: one table row per training set, IoU per force bin."""
