@@ -47,7 +47,7 @@ from usflow.sim import PhantomConfig, PhantomScene  # noqa: E402
 REFERENCE_N, PREVIOUS_N, DEFORMED_N = 2.0, 8.0, 10.0
 CLASSICAL = ("identity", "farneback", "dis", "demons")
 COLUMNS = ["size", "method", "iterations", "warm_start", "ms_per_pair", "x_dis", "pairs_per_s", "peak_rss_mib",
-           "epe_px", "epe_std_px"]
+           "epe_px", "epe_std_px", "epe_per_location_px"]
 
 
 @dataclass
@@ -145,8 +145,10 @@ def measure(row: Row, data: list[Location]) -> dict:
         batch_s = time.perf_counter() - begin
     return {"method": row.name, "iterations": row.iterations, "warm_start": row.warm_start,
             "ms_per_pair": float(np.median(times)), "pairs_per_s": len(data) / batch_s,
-            "peak_rss_mib": memory.peak, **({"epe_px": float("nan"), "epe_std_px": float("nan")} if row.timing_only else
-                                            {"epe_px": float(np.mean(epes)), "epe_std_px": float(np.std(epes))})}
+            "peak_rss_mib": memory.peak,
+            **({"epe_px": float("nan"), "epe_std_px": float("nan"), "epe_per_location_px": ""} if row.timing_only else
+               {"epe_px": float(np.mean(epes)), "epe_std_px": float(np.std(epes)),
+                "epe_per_location_px": " ".join(f"{e:.2f}" for e in epes)})}
 
 
 def matmul_gflops(threads: int, n: int = 1024, repeats: int = 10) -> float:

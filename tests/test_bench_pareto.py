@@ -24,6 +24,8 @@ def test_the_side_by_side_benchmark_writes_its_table_csv_and_figure(monkeypatch,
     assert float(by_name["dis"]["x_dis"]) == 1.0 and all(float(r["ms_per_pair"]) > 0 for r in rows)
     assert float(by_name["identity"]["epe_px"]) > float(by_name["dis"]["epe_px"])  # registration beats no motion
     assert by_name["uraft (1 it, warm)"]["warm_start"] == "True"
+    per_location = [float(e) for e in by_name["dis"]["epe_per_location_px"].split()]  # what the mean ± std hides
+    assert len(per_location) == 2 and abs(sum(per_location) / 2 - float(by_name["dis"]["epe_px"])) < 0.01
     large = by_name["raft_large, untrained (1 it, timing only)"]
     assert large["epe_px"] == "nan" and float(large["ms_per_pair"]) > float(by_name["uraft (1 it)"]["ms_per_pair"])
     text = (out / "pareto.md").read_text()
