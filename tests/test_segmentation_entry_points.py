@@ -75,8 +75,8 @@ def test_the_command_in_the_table51_recipe_composes_and_runs_the_recipe(tmp_path
 
 
 def test_table51_from_the_recipe_runs_of_two_training_sets(tmp_path):
-    """`train.py -m experiment=seg_table51 recipe=seg_table51 data.train_set=d2,d2_d10_kconst seed=0` (each job's stage composed as the recipe
-    does), then `eval.py task=segmentation`: one table row per training set, IoU per force bin."""
+    """`train.py -m experiment=seg_table51 recipe=seg_table51 data.train_set=d2,d2_d10_kconst seed=0` (each job's
+    stage composed as the recipe does), then `eval.py task=segmentation`: one table row per training set, IoU per force bin."""
     from omegaconf import OmegaConf
 
     from usflow.baselines.opencv import DISRegistrar
