@@ -43,9 +43,10 @@ URAFT_RECIPE ?= uraft_long
 uraft: $(STAMP)
 	@test ! -e $(URAFT_DIR)/uraft.pt || { echo "$(URAFT_DIR)/uraft.pt exists: move it away or set URAFT_DIR=<new folder>"; exit 1; }
 	$(PY) train.py model=uraft loss=$(URAFT_LOSS) seed=$(URAFT_SEED) recipe=$(URAFT_RECIPE) test=false paths.output_dir=$(URAFT_DIR)
-	$(PY) eval.py paths.output_dir=$(URAFT_DIR)/eval ckpt_path=$(URAFT_DIR)/finetuning/checkpoints/best.ckpt
-	$(PY) -c "from usflow.registration import export_weights as e; \
-		print('weights:', e('$(URAFT_DIR)/finetuning/checkpoints/best.ckpt', '$(URAFT_DIR)/uraft.pt', name='uraft'))"
+	P=$$($(PY) -c "from usflow.cli.recipe import load_recipe, product_checkpoint, recipe_file; \
+		print(product_checkpoint(load_recipe(recipe_file('$(URAFT_RECIPE)', 'configs')), '$(URAFT_DIR)'))") && \
+	$(PY) eval.py paths.output_dir=$(URAFT_DIR)/eval ckpt_path=$$P && \
+	$(PY) -c "from usflow.registration import export_weights as e; print('weights:', e('$$P', '$(URAFT_DIR)/uraft.pt', name='uraft'))"
 
 # The pipeline uraft+dis+vr (~35 min on 2 CPU cores): a network trained unsupervised from scratch (loss us, 1200
 # steps), a copy fine-tuned to correct DIS started from the network's smoothed flow (experiment=uraft_guided),

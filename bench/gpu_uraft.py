@@ -102,7 +102,8 @@ def main() -> None:
 
     from usflow.cli.common import compose_config
     from usflow.cli.evaluate import evaluate
-    from usflow.cli.recipe import link_earlier_stages, load_recipe, recipe_file, run_recipe, stage_configs
+    from usflow.cli.recipe import (link_earlier_stages, load_recipe, product_checkpoint, recipe_file, run_recipe, stage_configs,
+                                   user_override_stages)
     from usflow.cli.train import train
 
     try:
@@ -118,6 +119,7 @@ def main() -> None:
     stages = gpu_stages(args, recipe, counts)
     log = ["| run | steps per stage | minutes |", "|---|---|---|"]
     steps = " + ".join(f"{s.name} {n}" for s, n in zip(stages, counts))
+    own = ", ".join(s.name for s in stages[min(user_override_stages(stages)):])  # trained again for each loss
     checkpoints, names = [], []
     for seed in args.seeds:
         for loss in args.losses:
@@ -126,9 +128,9 @@ def main() -> None:
                 link_earlier_stages(stages, out / f"{args.losses[0]}_seed{seed}", run_dir)
             start = time.perf_counter()
             run_recipe(args.recipe, stages, CONFIGS, [f"loss={loss}", f"seed={seed}", *args.train], run_dir, train)
-            checkpoints.append(run_dir / stages[-1].name / "checkpoints" / "best.ckpt")
+            checkpoints.append(product_checkpoint(stages, run_dir))
             names.append(f"uraft_{loss}_seed{seed}")
-            log.append(f"| {run_dir.name} | {steps if loss == args.losses[0] else f'{stages[-1].name} (the rest linked)'} "
+            log.append(f"| {run_dir.name} | {steps if loss == args.losses[0] else f'{own} (the rest linked)'} "
                        f"| {(time.perf_counter() - start) / 60:.1f} |")
             (out / "schedule.md").write_text("\n".join(log) + "\n")
     eval_cfg = compose_config(CONFIGS, "eval", [], out / "eval")

@@ -9,7 +9,9 @@ import pytest
 import torch
 from omegaconf import OmegaConf, open_dict
 
-from usflow.cli.recipe import Stage, estimate_minutes, link_earlier_stages, load_recipe, recipe_file, recipe_name, run_recipe, stage_configs, stage_state
+from usflow.cli.common import compose_config
+from usflow.cli.recipe import (Stage, estimate_minutes, link_earlier_stages, load_recipe, product_checkpoint, recipe_file, recipe_name,
+                               run_recipe, stage_configs, stage_state)
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
@@ -183,3 +185,43 @@ def test_runs_that_differ_only_in_the_fine_tuning_link_the_earlier_stages_of_the
     assert not (other / "finetuning").exists()  # the last stage is each run's own
     pretraining, fluid, finetuning = stage_configs(CONFIGS, URAFT, ["loss=cyclic"], other)
     assert Path(finetuning.model.net.pretrained).resolve() == (first / "pretraining_fluid" / "checkpoints" / "last.ckpt").resolve()
+
+
+def test_the_users_overrides_reach_the_stages_that_take_them_and_only_those_are_linked_per_run(tmp_path):
+    stages = [Stage("pre", ("experiment=uraft_pretrain",), 1.0),
+              Stage("tune", ("experiment=uraft_distill",), 1.0, takes_user_overrides=True),
+              Stage("more", ("experiment=uraft_distill",), 1.0, takes_user_overrides=True)]
+    pre, tune, more = stage_configs(CONFIGS, stages, ["loss=cyclic", "trainer.max_steps=7", "seed=3"], tmp_path)
+    assert tune.loss.kind == more.loss.kind == "cyclic" and tune.trainer.max_steps == more.trainer.max_steps == 7
+    assert pre.trainer.max_steps != 7 and pre.seed == tune.seed == more.seed == 3
+    link_earlier_stages(stages, tmp_path / "first", tmp_path / "other")
+    assert sorted(p.name for p in (tmp_path / "other").iterdir()) == ["pre"]  # the loss's stages are each run's own
+    (tmp_path / "bad.yaml").write_text("stages: [{name: one, overrides: [a=1], seconds_per_step: 2.0, takes_user_overrides: yes please}]\n")
+    with pytest.raises(ValueError, match=r"bad.yaml: takes_user_overrides must be true or false"):
+        load_recipe(tmp_path / "bad.yaml")
+
+
+def _documented_warm_start_command() -> list[str]:
+    """The train.py overrides weights/README.md gives for weights/uraft_warm300.pt."""
+    section = (ROOT / "weights" / "README.md").read_text().split("## `uraft_warm300.pt`")[1].split("\n## ")[0]
+    command = section.split("```bash\n")[1].split("```")[0].replace("\\\n", " ").splitlines()[0]
+    return command.split("train.py", 1)[1].split()
+
+
+def test_the_warm_recipe_makes_the_documented_warm_start_continuation_after_the_fine_tuning(tmp_path):
+    warm = load_recipe(recipe_file("uraft_warm", CONFIGS))
+    assert [s.name for s in warm] == ["pretraining", "pretraining_fluid", "pretraining_more", "finetuning", "warm_start"]
+    configs = stage_configs(CONFIGS, warm, ["model=uraft", "loss=fa_cyclic", "seed=2"], tmp_path)
+    finetuning, warm_start = configs[3], configs[4]
+    assert finetuning.loss.kind == warm_start.loss.kind == "fa_cyclic"  # the user's loss reaches both
+    assert warm_start.model.net.pretrained == str(tmp_path / "finetuning" / "checkpoints" / "best.ckpt")
+    documented = compose_config(CONFIGS, "train", _documented_warm_start_command(), tmp_path / "documented")
+    assert documented.model.net.pretrained == "weights/uraft.pt"  # the export of the fine-tuning's best.ckpt
+    for key in ("loss", "data", "model.optimizer", "model.scheduler", "trainer.max_steps", "trainer.val_check_interval", "seed"):
+        assert OmegaConf.select(warm_start, key) == OmegaConf.select(documented, key), key
+    long = stage_configs(CONFIGS, load_recipe(recipe_file("uraft_long", CONFIGS)), ["loss=fa_cyclic", "seed=2"], tmp_path)
+    assert all(OmegaConf.select(mine, k) == OmegaConf.select(theirs, k) for mine, theirs in zip(configs, long)
+               for k in ("loss", "data", "trainer.max_steps", "model.net.pretrained"))  # the first four are uraft_long's
+    assert round(sum(estimate_minutes(warm, configs))) == 236  # 201 + 2 + 300 steps at 6.5 s
+    assert product_checkpoint(warm, tmp_path) == tmp_path / "warm_start" / "checkpoints" / "last.ckpt"
+    assert product_checkpoint(URAFT, tmp_path) == tmp_path / "finetuning" / "checkpoints" / "best.ckpt"

@@ -1,6 +1,7 @@
 # U-RAFT's training recipe: what `python train.py model=uraft loss=us|cyclic|fa_cyclic` runs when no experiment is
 # chosen (train.yaml `recipe: auto`; `recipe=null` trains the one job instead). Each stage is a train.py job in
-# <paths.output_dir>/<name>, started from the previous stage's checkpoint; rerunning the command with the same
+# <paths.output_dir>/<name>, started from the previous stage's checkpoint; the user's overrides reach the stages
+# marked takes_user_overrides, the others only the seed and the data; rerunning the command with the same
 # paths.output_dir skips finished stages and resumes an interrupted one (src/usflow/cli/recipe.py).
 # The stages and their settings are those of weights/uraft_pretrain3000.pt (loss=fa_cyclic seed=2), chosen on
 # validation by the unsupervised criterion (docs/registration.md, "The shipped network"); weights/uraft.pt is
@@ -26,3 +27,5 @@ stages:
       fa_cyclic: 6.5         # 400 steps and the teacher's flows in 45-46 min, 2 threads (seeds 2 and 3, longer start)
       cyclic: 6.4            # fa_cyclic's × their ratio timed side by side (2.08 / 2.11 s per step; docs/benchmarks.md)
     setup_minutes: 2.0       # the teacher's flows of the training pairs
+    takes_user_overrides: true   # as every stage that trains on the dataset (the last one if none says so)
+    checkpoint: best.ckpt    # of best validation SSIM: what the recipe makes, or the next stage's start

@@ -3,9 +3,9 @@
 ``configs/recipes/<name>.yaml`` lists the stages: a name (its output folder under the job's output folder), the
 overrides that make its config (usually an experiment), where the next stage takes its weights from, and the
 seconds per training step measured on this project's 2-core machine (the estimate printed before anything runs).
-The user's own command-line overrides apply to the last stage; earlier stages get only those that name the data
-or the seed (:data:`PASSED_TO_EVERY_STAGE`), so that ``loss=cyclic`` changes the fine-tuning, not the
-pre-training. A stage whose ``last.ckpt`` has reached its step count is skipped; one interrupted is resumed from
+The user's own command-line overrides apply to the stages marked ``takes_user_overrides`` (the last stage when
+none is marked); the others get only those that name the data or the seed (:data:`PASSED_TO_EVERY_STAGE`), so
+that ``loss=cyclic`` changes the fine-tuning, not the pre-training. A stage whose ``last.ckpt`` has reached its step count is skipped; one interrupted is resumed from
 it: rerunning the same command with the same ``paths.output_dir`` continues where it stopped.
 """
 
@@ -32,9 +32,11 @@ RECIPE_CHOICES = ("model=", "experiment=", "recipe=")
 @dataclass(frozen=True)
 class Stage:
     """One stage: ``overrides`` compose its config; its weights start the next stage through ``hands_on``
-    (``model.net.pretrained`` = this stage's ``checkpoints/<checkpoint>``). ``seconds_per_step_by_loss`` replaces
+    (``model.net.pretrained`` = this stage's ``checkpoints/<checkpoint>``), and the last stage's ``checkpoint`` is
+    what the recipe makes (:func:`product_checkpoint`). ``seconds_per_step_by_loss`` replaces
     ``seconds_per_step`` when the stage's composed ``loss.kind`` is one of its keys (the cyclic losses register
-    each pair twice)."""
+    each pair twice). The user's command-line overrides reach the stages with ``takes_user_overrides`` (the last
+    stage when no stage has it), e.g. every stage that trains with the chosen loss."""
 
     name: str
     overrides: tuple[str, ...]
@@ -43,6 +45,7 @@ class Stage:
     seconds_per_step_by_loss: dict[str, float] = field(default_factory=dict)
     checkpoint: str = "last.ckpt"
     hands_on: str = "model.net.pretrained"
+    takes_user_overrides: bool = False
 
 
 def recipe_file(name: str, config_dir: str | Path) -> Path:
@@ -98,6 +101,8 @@ def _stage_list(path: Path, entries: list) -> list[Stage]:
         raise ValueError(f"recipe {path}: each stage needs name, overrides and seconds_per_step ({error})") from None
     if not all(isinstance(stage.seconds_per_step_by_loss, dict) for stage in stages):
         raise ValueError(f"recipe {path}: seconds_per_step_by_loss must be a mapping by loss kind, e.g. {{cyclic: 6.5}}")
+    if not all(isinstance(stage.takes_user_overrides, bool) for stage in stages):
+        raise ValueError(f"recipe {path}: takes_user_overrides must be true or false")
     return stages
 
 
@@ -120,14 +125,26 @@ def stage_configs(config_dir: str | Path, stages: list[Stage], user_overrides: l
     """Each stage's composed config, writing to ``<output_dir>/<stage name>`` and starting from the previous
     stage's checkpoint."""
     own = [o for o in user_overrides if not o.startswith((*RECIPE_CHOICES, "paths.output_dir=", "ckpt_path="))]
+    takers = user_override_stages(stages)
     configs, previous = [], None
     for i, stage in enumerate(stages):
-        passed = own if i == len(stages) - 1 else passed_to_every_stage(own)
+        passed = own if i in takers else passed_to_every_stage(own)
         start = [f"{stages[i - 1].hands_on}={previous}"] if previous else []
         out = Path(output_dir) / stage.name
         configs.append(compose_config(config_dir, "train", [*stage.overrides, *start, *passed, "recipe=null"], out))
         previous = out / "checkpoints" / stage.checkpoint
     return configs
+
+
+def user_override_stages(stages: list[Stage]) -> set[int]:
+    """The indices of the stages the user's command-line overrides reach: those with ``takes_user_overrides``, or
+    the last stage when none has it."""
+    return {i for i, stage in enumerate(stages) if stage.takes_user_overrides} or {len(stages) - 1}
+
+
+def product_checkpoint(stages: list[Stage], output_dir: str | Path) -> Path:
+    """The checkpoint a recipe run in ``output_dir`` makes: its last stage's ``checkpoint``."""
+    return Path(output_dir) / stages[-1].name / "checkpoints" / stages[-1].checkpoint
 
 
 def estimate_minutes(stages: list[Stage], configs: list[DictConfig]) -> list[float]:
@@ -152,12 +169,13 @@ def stage_state(cfg: DictConfig) -> str:
 
 
 def link_earlier_stages(stages: list[Stage], source_dir: str | Path, output_dir: str | Path) -> None:
-    """Link every stage but the last of ``output_dir`` to the same stage of ``source_dir``: those stages see only
-    the seed and the data of a command line (:func:`stage_configs`), so runs that differ in anything else (e.g.
-    the loss) train them once. A stage folder already in ``output_dir`` is left as it is."""
+    """Link each stage of ``output_dir`` before the first that takes the user's overrides to the same stage of
+    ``source_dir``: those stages see only the seed and the data of a command line (:func:`stage_configs`), so runs
+    that differ in anything else (e.g. the loss) train them once. A stage folder already in ``output_dir`` is left
+    as it is."""
     output_dir = Path(output_dir)
     output_dir.mkdir(parents=True, exist_ok=True)
-    for stage in stages[:-1]:
+    for stage in stages[:min(user_override_stages(stages))]:
         link = output_dir / stage.name
         if not link.exists() and not link.is_symlink():
             link.symlink_to((Path(source_dir) / stage.name).resolve(), target_is_directory=True)
@@ -182,4 +200,5 @@ def run_recipe(name: str, stages: list[Stage], config_dir: str | Path, user_over
             with open_dict(cfg):
                 cfg.ckpt_path = str(Path(cfg.paths.output_dir) / "checkpoints" / "last.ckpt")
         metrics = train(cfg)
+    print(f"recipe {name}: the trained network is {product_checkpoint(stages, output_dir)}")
     return metrics
