@@ -13,6 +13,7 @@ loss:
   teacher_weight: 0.0   # the thesis's loss; > 0 distils a teacher registrar's flows (needs data.teacher)
   warm_start_probability: 0.0   # the thesis's training (from zero flow); > 0 warm-starts the known-motion pairs from their flow + an error
   warm_start_px: 4.0   # the largest such error, px
+  warm_start_chain: 0   # > 0: that many passes of the network's own from that start first (no gradient), as along a video
   mask_out_of_view: false   # the thesis's loss; true blanks pixels whose source left the image in the similarity term
 data:
   feature_radius: 8   # px around each SIFT keypoint

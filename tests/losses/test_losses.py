@@ -202,6 +202,33 @@ def test_warm_start_term_starts_the_known_pair_from_its_flow_plus_a_smooth_bound
         UnsupervisedRegistrationLoss(known_motion_weight=1.0, warm_start_probability=1.5)
 
 
+class OffByOne(StartRecorder):
+    """Returns its start plus 1 px, recording every start and whether gradients were on."""
+
+    def __init__(self):
+        super().__init__()
+        self.grad = []
+
+    def iterations(self, deformed, reference, flow_init=None):
+        self.grad.append(torch.is_grad_enabled())
+        return [super().iterations(deformed, reference, flow_init)[0] + 1.0]
+
+
+def test_a_warm_start_chain_starts_the_known_pair_from_the_networks_own_answers_without_gradient():
+    torch.manual_seed(0)
+    batch = {k: torch.rand(2, 1, 32, 32) for k in ("deformed", "reference", "known_deformed", "known_reference")}
+    batch["known_flow"] = torch.zeros(2, 2, 32, 32)
+    batch["known_valid"] = torch.ones(2, 32, 32, dtype=torch.bool)
+    net = OffByOne()
+    terms = UnsupervisedRegistrationLoss(known_motion_weight=1.0, warm_start_probability=1.0, warm_start_px=0.0,
+                                         warm_start_chain=3)(net=net, batch=batch)
+    assert net.starts[0] is None and net.grad == [True, False, False, False, True]  # the pair, 3 own passes, the graded one
+    assert [float(s.mean()) for s in net.starts[1:]] == [0.0, 1.0, 2.0, 3.0]  # each pass starts from the last one's answer
+    assert float(terms["known_motion"]) == pytest.approx(2 * 4.0)  # L1 of both components, 4 px off after 4 passes
+    with pytest.raises(ValueError, match="warm_start_chain: expected a whole number"):
+        UnsupervisedRegistrationLoss(known_motion_weight=1.0, warm_start_probability=1.0, warm_start_chain=1.5)
+
+
 def test_teacher_term_distils_the_teachers_flow_where_it_is_valid():
     """teacher_weight adds RAFT's sequence L1 of the pair's own flows against the teacher's, on valid pixels."""
     from usflow.losses.registration import sequence_flow_error

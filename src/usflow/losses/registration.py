@@ -33,7 +33,11 @@ with that probability per batch, the known-motion pair's iterations start from i
 random error of up to ``warm_start_px`` (each pair its own amplitude, uniform in [0, ``warm_start_px``]), and the
 same sequence error asks the network to correct it. Video tracking starts each frame from the previous frame's
 flow (:class:`usflow.streaming.StreamingRegistrar`); a network trained from zero flow only has never learnt to
-pull a wrong start back, and its error can grow from frame to frame.
+pull a wrong start back, and its error can grow from frame to frame. ``warm_start_chain`` (default 0): a
+warm-started known pair is first registered that many times without gradient, each pass from the previous pass's
+flow, and the sequence error is taken on the pass after: the network learns to correct the starts its own answers
+make, as each frame of a video starts from the answer to the previous one (a network whose answer, given as its
+start, moves a little each time drifts along a video).
 
 ``teacher_weight`` (usflow's addition, default 0): adds that weight times RAFT's L1 sequence error against the
 batch's teacher flows (``teacher_flow`` where ``teacher_valid``, :mod:`usflow.data.teacher`): a slower
@@ -73,6 +77,7 @@ class UnsupervisedRegistrationLoss(nn.Module):
         mask_out_of_view: bool = False,
         warm_start_probability: float = 0.0,
         warm_start_px: float = 4.0,
+        warm_start_chain: int = 0,
     ):
         super().__init__()
         if not 0.0 <= warm_start_probability <= 1.0 or warm_start_px < 0:
@@ -81,6 +86,9 @@ class UnsupervisedRegistrationLoss(nn.Module):
         if warm_start_probability > 0 and known_motion_weight == 0:
             raise ValueError("warm_start_probability > 0 warm-starts the known-motion pairs: set known_motion_weight > 0")
         self.warm_start_probability, self.warm_start_px = float(warm_start_probability), float(warm_start_px)
+        if warm_start_chain < 0 or int(warm_start_chain) != warm_start_chain:
+            raise ValueError(f"warm_start_chain: expected a whole number of passes >= 0, got {warm_start_chain}")
+        self.warm_start_chain = int(warm_start_chain)
         for name, weight in (("known_motion_weight", known_motion_weight), ("teacher_weight", teacher_weight)):
             if weight < 0:
                 raise ValueError(f"{name}: expected a weight >= 0, got {weight}")
@@ -122,13 +130,16 @@ class UnsupervisedRegistrationLoss(nn.Module):
 
     def _known_motion(self, net, batch) -> torch.Tensor:
         """RAFT's sequence L1 error on the known-motion pair, from zero flow or (``warm_start_probability``) from
-        the known flow with an error added."""
+        the known flow with an error added, after ``warm_start_chain`` passes of the network's own from there."""
         if "known_flow" not in batch:
             raise KeyError("known_motion_weight > 0 needs known-motion pairs in the batch: set data.known_motion (e.g. {})")
-        start = None
+        pair, start = (batch["known_deformed"], batch["known_reference"]), None
         if self.warm_start_probability > 0 and float(torch.rand(())) < self.warm_start_probability:
             start = batch["known_flow"] + smooth_random_error(batch["known_flow"], self.warm_start_px)
-        flows = iteration_flows(net, batch["known_deformed"], batch["known_reference"], flow_init=start)
+            with torch.no_grad():
+                for _ in range(self.warm_start_chain):
+                    start = iteration_flows(net, *pair, flow_init=start)[-1]
+        flows = iteration_flows(net, *pair, flow_init=start)
         return sequence_flow_error(flows, batch["known_flow"], batch["known_valid"], self.gamma)
 
     def _sequence(self, target, source, flows, feature_map):
