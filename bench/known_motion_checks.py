@@ -2,7 +2,7 @@
 
     .venv/bin/python bench/known_motion_checks.py CHECKPOINT ... [--classical farneback dis] [--out FILE.md]
         [--frames real|validation|fluid_textures] [--threads 1] [--figure FILE.png] [--shift-gain PX ...]
-        [--translation-error PX ...] [--shift-parts] [--input-scale K] [--anechoic] [--iterations N]
+        [--translation-error PX ...] [--shift-parts] [--input-scale K] [--anechoic] [--iterations N] [--own-starts N]
 
 For each registrar (a usflow checkpoint or weights file: a network or a pipeline, ``FILE@K`` for stage ``K``
 of a pipeline alone; or a classical method by name) and each frame, :func:`usflow.eval.known_motion.known_motion_checks`: mean |u| between two identical
@@ -30,6 +30,10 @@ registrar's own pixels (does a dead zone belong to the images, or to the registr
 ``--iterations N``: every network runs N update iterations instead of its trained count.
 ``--anechoic``: also the motion reported between identical copies on each frame's anechoic pixels (fluid,
 shadow) and on the rest (:func:`usflow.eval.known_motion.identical_motion_by_echo`): where a template lives.
+``--own-starts N``: also, per registrar that takes a warm start, the error on a smooth warp of up to 4 px (frame
+``i``'s from seed ``i``) registered N times, the first from zero and each next pass from the previous pass's flow
+(:func:`usflow.eval.known_motion.own_start_errors`): flat for a registrar that returns its own answer, growing for
+one that drifts along a warm-started video.
 """
 
 from __future__ import annotations
@@ -48,10 +52,11 @@ import torch.nn.functional as F  # noqa: E402
 
 from usflow.data.textures import random_ultrasound_texture  # noqa: E402
 from usflow.eval.known_motion import (AXES, CHECKS, identical_motion_by_echo, known_motion_checks,  # noqa: E402
-                                      shift_error_parts, shift_gain, translation_error)
+                                      own_start_errors, shift_error_parts, shift_gain, translation_error)
 from usflow.eval.statistics import nan_mean  # noqa: E402
 from usflow.flow import flow_to_numpy  # noqa: E402
 from usflow.registration import CLASSICAL, load_registrar, read_checkpoint  # noqa: E402
+from usflow.streaming import takes_warm_start  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL_FRAMES = ROOT.parent / "shared" / "data" / "real_frames.npz"
@@ -167,6 +172,23 @@ def shift_table(nets: dict, images: dict[str, np.ndarray], shifts: list[float], 
     return lines
 
 
+def own_start_table(nets: dict, images: dict[str, np.ndarray], passes: int) -> list[str]:
+    """Table lines of :func:`own_start_errors` (mean over ``images``, frame ``i`` warped from seed ``i``) after passes
+    1, 2, 4, … and ``passes``, for every registrar of ``nets`` (:class:`Memoized`) that takes a warm start; each row
+    is printed as it is done."""
+    shown = sorted({*(2 ** k for k in range(passes.bit_length()) if 2 ** k <= passes), passes})
+    lines = ["", f"Error (px, mean over the {len(images)} frames) on a smooth warp of up to 4 px after each pass, the first "
+             "from zero flow and each next one from the previous pass's flow.", "",
+             "| registrar | " + " | ".join(f"pass {n}" for n in shown) + " |", "|---|" + "---|" * len(shown)]
+    for name, net in nets.items():
+        if not takes_warm_start(net.registrar):
+            continue
+        errors = np.mean([own_start_errors(net.registrar, image, passes=passes, seed=i) for i, image in enumerate(images.values())], axis=0)
+        lines.append(f"| {name} | " + " | ".join(f"{errors[n - 1]:.3f}" for n in shown) + " |")
+        print(lines[-1], flush=True)
+    return lines
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("checkpoints", nargs="*", help="usflow checkpoints or weights files")
@@ -187,7 +209,11 @@ def main() -> None:
                         help="run every registrar on the frames upsampled K times (motions K times larger in its pixels)")
     parser.add_argument("--iterations", type=int, default=None, metavar="N",
                         help="run every network with N update iterations (default: its trained count)")
+    parser.add_argument("--own-starts", type=int, default=0, metavar="N",
+                        help="also the warp error over N passes, each from the previous pass's flow (warm-startable registrars)")
     args = parser.parse_args()
+    if args.own_starts < 0 or (args.own_starts and args.input_scale > 1):
+        parser.error(f"--own-starts {args.own_starts}: expected a number of passes >= 1, without --input-scale")
     if args.iterations is not None and args.iterations < 1:
         parser.error(f"--iterations {args.iterations}: expected at least 1")
     if args.input_scale < 1:
@@ -241,6 +267,8 @@ def main() -> None:
                       nan_mean([p["echoic_px"] for p in parts]), np.nan if np.isnan(anechoic).all() else np.nanmax(anechoic)]
             lines.append(f"| {name} | " + " | ".join(f"{v:.3f}" for v in values) + " |")
             print(lines[-1], flush=True)
+    if args.own_starts:
+        lines += own_start_table(nets, images, args.own_starts)
     table = "\n".join(lines) + "\n"
     print(table)
     if args.out:

@@ -75,3 +75,17 @@ def test_fluid_texture_frames_are_fixed_and_hold_an_anechoic_region(checks, monk
     row = next(line for line in text.split("anechoic pixels")[1].splitlines() if line.startswith("| identity"))
     share, anechoic, echoic, worst = (float(c) for c in row.split("|")[2:-1])
     assert "2 fluid_textures frames" in text and share > 0.05 and anechoic == echoic == worst == 0.0
+
+
+def test_own_start_errors_are_tabled_for_registrars_that_take_a_start(checks, tmp_path):
+    torch.manual_seed(0)
+    net = save_registrar(RAFTRegistrar(num_iters=1), tmp_path / "net.pt")
+    out = tmp_path / "own.md"
+    checks(net, "--classical", "identity", "--own-starts", "3", "--out", str(out))
+    rows = [line for line in out.read_text().split("each next one from the previous pass's flow")[1].splitlines()
+            if line.startswith("| ")]
+    assert rows[0] == "| registrar | pass 1 | pass 2 | pass 3 |"
+    (row,) = [line for line in rows if line.startswith("| net")]  # identity takes no start: no row
+    assert len([float(c) for c in row.split("|")[2:-1]]) == 3
+    with pytest.raises(SystemExit):
+        checks(net, "--own-starts", "2", "--input-scale", "2")

@@ -6,8 +6,9 @@ import torch
 from scipy.ndimage import gaussian_filter
 
 from usflow.baselines import FarnebackRegistrar, IdentityRegistrar
-from usflow.eval.known_motion import (CHECKS, identical_motion_by_echo, known_motion_checks, shift_error_parts, shift_gain,
-                                      smooth_warp, translation_error)
+from usflow.eval.known_motion import (CHECKS, identical_motion_by_echo, known_motion_checks, own_start_errors, shift_error_parts,
+                                      shift_gain, smooth_warp, translation_error)
+from usflow.flow import flow_to_torch
 
 
 def _frame(seed=0, shape=(96, 112)):
@@ -153,3 +154,29 @@ def test_identical_frame_motion_is_placed_on_the_anechoic_pixels_or_the_rest():
     assert none["anechoic_share"] == 0 and np.isnan(none["anechoic_px"]) and none["echoic_px"] == 0
     flat = identical_motion_by_echo(Template(), fluid)  # a template moves both parts alike
     assert abs(flat["anechoic_px"] - 3.0) < 1e-5 and abs(flat["echoic_px"] - 3.0) < 1e-5
+
+
+class Drifter(torch.nn.Module):
+    """Answers ``truth`` from zero and, from a start, the start moved by ``step`` px along x: a registrar whose
+    answer, given back as its start, moves each time."""
+
+    def __init__(self, truth, step):
+        super().__init__()
+        self.truth, self.step, self.starts = flow_to_torch(truth)[None], step, []
+
+    def forward(self, deformed, reference, flow_init=None):
+        self.starts.append(flow_init)
+        if flow_init is None:
+            return self.truth.clone()
+        return flow_init + torch.tensor([self.step, 0.0]).view(1, 2, 1, 1)
+
+
+def test_own_start_errors_stay_flat_for_a_stable_answer_and_grow_by_each_passs_drift():
+    frame = _frame(5, (64, 64))
+    truth = smooth_warp(frame.shape, np.random.default_rng(3), 4.0)
+    steady, drifting = Drifter(truth, 0.0), Drifter(truth, 0.25)
+    assert own_start_errors(steady, frame, passes=4, seed=3) == pytest.approx([0.0] * 4, abs=1e-5)
+    assert own_start_errors(drifting, frame, passes=4, seed=3) == pytest.approx([0.0, 0.25, 0.5, 0.75], abs=1e-5)
+    assert drifting.starts[0] is None and len(drifting.starts) == 4  # from zero, then 3 passes from its own answers
+    with pytest.raises(ValueError, match="passes: expected at least 1"):
+        own_start_errors(steady, frame, passes=0)

@@ -75,6 +75,33 @@ def known_motion_checks(
 
 
 @torch.no_grad()
+def own_start_errors(registrar, image: np.ndarray, *, passes: int = 12, warp_px: float = 4.0, margin: int = 8,
+                     seed: int = 0) -> list[float]:
+    """Mean errors |u − v| in px of ``passes`` registrations of one pair: a copy of ``image`` ``(H, W)`` moved by a
+    smooth warp ``v`` of at most ``warp_px`` (:func:`smooth_warp`, from ``seed``) and ``image``; the first pass
+    from zero flow, each next one started from the previous pass's flow (``registrar(deformed, reference,
+    flow_init=...)``, ``(1, 2, H, W)``).
+
+    A registrar that matches the images returns its answer when given it as its start, and the errors stay flat;
+    one that moves its answer a little each time drifts along a video, whose frames each start from the previous
+    frame's flow (:class:`usflow.streaming.StreamingRegistrar`). Pixels ``margin`` px inside the image whose
+    source lies inside it."""
+    if passes < 1:
+        raise ValueError(f"passes: expected at least 1, got {passes}")
+    reference = _unit_frame(image)
+    truth = smooth_warp(reference.shape, np.random.default_rng(seed), warp_px)
+    keep = _inner(reference.shape, margin) & source_inside(truth)
+    deformed, fixed = _batch(warp(reference, truth)), _batch(reference)
+    error = lambda flow: float(np.linalg.norm(flow_to_numpy(flow[0]) - truth, axis=-1)[keep].mean())  # noqa: E731
+    flow = registrar(deformed, fixed)
+    errors = [error(flow)]
+    for _ in range(passes - 1):
+        flow = registrar(deformed, fixed, flow_init=flow)
+        errors.append(error(flow))
+    return errors
+
+
+@torch.no_grad()
 def shift_error_parts(registrar, image: np.ndarray, *, shift_px: tuple[float, float] = (2.0, -1.0),
                       margin: int = 8) -> dict[str, float]:
     """The parts of :func:`known_motion_checks`' ``shift_error_px`` for a copy of ``image`` ``(H, W)`` moved by
@@ -180,5 +207,9 @@ def _inner(shape: tuple[int, int], margin: int) -> np.ndarray:
 
 def _registered(registrar, deformed: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """``registrar``'s flow ``(H, W, 2)`` of two ``(H, W)`` frames in [0, 1] (clipped there)."""
-    as_t = lambda a: torch.from_numpy(np.clip(a, 0, 1).astype(np.float32))[None, None]  # noqa: E731
-    return flow_to_numpy(registrar(as_t(deformed), as_t(reference))[0])
+    return flow_to_numpy(registrar(_batch(deformed), _batch(reference))[0])
+
+
+def _batch(frame: np.ndarray) -> torch.Tensor:
+    """A ``(H, W)`` frame as a ``(1, 1, H, W)`` float32 tensor, clipped to [0, 1]."""
+    return torch.from_numpy(np.clip(frame, 0, 1).astype(np.float32))[None, None]
