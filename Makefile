@@ -30,16 +30,17 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) bench/bench_sim.py
 
-# U-RAFT, the network alone, by the recipe of weights/uraft.pt (configs/recipes/uraft_long.yaml,
-# docs/registration.md; ~3 h 20 min on 2 CPU cores; URAFT_RECIPE=uraft: the ~2 h 10 min one with 3000 pre-training
-# steps): pre-training on generated textures, then fine-tuning on the phantom without ground truth (the loss and
-# seed of weights/uraft.pt: fa_cyclic, seed 2; distillation of DIS, known-motion pairs); its table and its weights
-# file. Rerunning after an interruption continues where it stopped; a finished URAFT_DIR (its uraft.pt) is never
+# U-RAFT, the network alone, by the recipe of weights/uraft.pt (configs/recipes/uraft_warm.yaml,
+# docs/registration.md; ~4 h on 2 CPU cores; URAFT_RECIPE=uraft_long: weights/uraft_long.pt's, ~3 h 20 min, without
+# the warm-start stage; URAFT_RECIPE=uraft: the ~2 h 10 min one with 3000 pre-training steps): pre-training on
+# generated textures, then fine-tuning on the phantom without ground truth (the loss and seed of weights/uraft.pt:
+# fa_cyclic, seed 2; distillation of DIS, known-motion pairs), then more of it with warm-started known-motion pairs;
+# its table and its weights file. Rerunning after an interruption continues where it stopped; a finished URAFT_DIR (its uraft.pt) is never
 # written into.
 URAFT_DIR ?= outputs/uraft
 URAFT_LOSS ?= fa_cyclic
 URAFT_SEED ?= 2
-URAFT_RECIPE ?= uraft_long
+URAFT_RECIPE ?= uraft_warm
 uraft: $(STAMP)
 	@test ! -e $(URAFT_DIR)/uraft.pt || { echo "$(URAFT_DIR)/uraft.pt exists: move it away or set URAFT_DIR=<new folder>"; exit 1; }
 	$(PY) train.py model=uraft loss=$(URAFT_LOSS) seed=$(URAFT_SEED) recipe=$(URAFT_RECIPE) test=false paths.output_dir=$(URAFT_DIR)

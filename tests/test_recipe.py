@@ -202,13 +202,13 @@ def test_the_users_overrides_reach_the_stages_that_take_them_and_only_those_are_
 
 
 def _documented_warm_start_command() -> list[str]:
-    """The train.py overrides weights/README.md gives for weights/uraft_warm300.pt."""
-    section = (ROOT / "weights" / "README.md").read_text().split("## `uraft_warm300.pt`")[1].split("\n## ")[0]
+    """The train.py overrides weights/README.md gives for weights/uraft.pt's last stage."""
+    section = (ROOT / "weights" / "README.md").read_text().split("## `uraft.pt`")[1].split("\n## ")[0]
     command = section.split("```bash\n")[1].split("```")[0].replace("\\\n", " ").splitlines()[0]
     return command.split("train.py", 1)[1].split()
 
 
-def test_the_warm_recipe_makes_the_documented_warm_start_continuation_after_the_fine_tuning(tmp_path):
+def test_the_warm_recipe_makes_the_shipped_networks_documented_continuation_after_the_fine_tuning(tmp_path):
     warm = load_recipe(recipe_file("uraft_warm", CONFIGS))
     assert [s.name for s in warm] == ["pretraining", "pretraining_fluid", "pretraining_more", "finetuning", "warm_start"]
     configs = stage_configs(CONFIGS, warm, ["model=uraft", "loss=fa_cyclic", "seed=2"], tmp_path)
@@ -216,7 +216,7 @@ def test_the_warm_recipe_makes_the_documented_warm_start_continuation_after_the_
     assert finetuning.loss.kind == warm_start.loss.kind == "fa_cyclic"  # the user's loss reaches both
     assert warm_start.model.net.pretrained == str(tmp_path / "finetuning" / "checkpoints" / "best.ckpt")
     documented = compose_config(CONFIGS, "train", _documented_warm_start_command(), tmp_path / "documented")
-    assert documented.model.net.pretrained == "weights/uraft.pt"  # the export of the fine-tuning's best.ckpt
+    assert documented.model.net.pretrained == "weights/uraft_long.pt"  # the export of the fine-tuning's best.ckpt
     for key in ("loss", "data", "model.optimizer", "model.scheduler", "trainer.max_steps", "trainer.val_check_interval", "seed"):
         assert OmegaConf.select(warm_start, key) == OmegaConf.select(documented, key), key
     long = stage_configs(CONFIGS, load_recipe(recipe_file("uraft_long", CONFIGS)), ["loss=fa_cyclic", "seed=2"], tmp_path)

@@ -4,8 +4,9 @@
 # marked takes_user_overrides, the others only the seed and the data; rerunning the command with the same
 # paths.output_dir skips finished stages and resumes an interrupted one (src/usflow/cli/recipe.py).
 # The stages and their settings are those of weights/uraft_pretrain3000.pt (loss=fa_cyclic seed=2), chosen on
-# validation by the unsupervised criterion (docs/registration.md, "The shipped network"); weights/uraft.pt is
-# uraft_long.yaml's (these stages and 2400 more pre-training steps). seconds_per_step: measured on this
+# validation by the unsupervised criterion (docs/registration.md, "The shipped network"); weights/uraft_long.pt is
+# uraft_long.yaml's (these stages and 2400 more pre-training steps), weights/uraft.pt uraft_warm.yaml's (and 300
+# more fine-tuning steps with warm starts). seconds_per_step: measured on this
 # project's 2-core machine; they give the estimate printed before the run.
 stages:
   # 1. supervised pre-training on known-motion pairs of generated textures (no frame of any dataset)

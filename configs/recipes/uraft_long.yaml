@@ -1,10 +1,10 @@
 # U-RAFT's recipe with 1.8 times the pre-training (5400 steps): uraft.yaml's stages and, before the fine-tuning,
 # its fluid stage continued by 2400 steps with a fresh one-cycle schedule (warm-up to lr 4e-4, then annealed).
 # The longer pre-training lowers the network's precision floor on known shifts (docs/registration.md, "A precision
-# floor"). The recipe of weights/uraft.pt, chosen on validation by the unsupervised criterion over two seeds
+# floor"). The recipe of weights/uraft_long.pt, chosen on validation by the unsupervised criterion over two seeds
 # (docs/registration.md, "The shipped network: longer pre-training"): `python train.py model=uraft loss=fa_cyclic
-# seed=2 recipe=uraft_long` (`make uraft`); about 3 h 20 min on 2 CPU threads (resumable), or bench/gpu_uraft.py
-# --recipe uraft_long.
+# seed=2 recipe=uraft_long` (`make uraft URAFT_RECIPE=uraft_long`); about 3 h 20 min on 2 CPU threads (resumable),
+# or bench/gpu_uraft.py --recipe uraft_long. weights/uraft.pt adds a stage after its fine-tuning (uraft_warm.yaml).
 base: uraft
 insert_after: pretraining_fluid
 stages:

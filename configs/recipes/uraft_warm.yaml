@@ -1,9 +1,9 @@
 # uraft_long.yaml's stages and, after its fine-tuning, 300 more fine-tuning steps with the same loss and settings,
 # the known-motion pairs weighted 1.0 (×5) and half of them warm-started from their flow plus a smooth error of up
 # to 4 px (loss.warm_start_probability=0.5): what video tracking asks, which starts each frame from the previous
-# frame's flow. The recipe of weights/uraft_warm300.pt (docs/registration.md, "Warm-start training from the shipped
-# network (a pilot)"): `python train.py model=uraft loss=fa_cyclic seed=2 recipe=uraft_warm`; the user's overrides
-# (the loss) reach both fine-tuning stages. About 4 h on 2 CPU threads (resumable), or bench/gpu_uraft.py
+# frame's flow. The recipe of weights/uraft.pt (docs/registration.md, "Warm-start training from the shipped network
+# (a pilot)"): `python train.py model=uraft loss=fa_cyclic seed=2 recipe=uraft_warm` (`make uraft`); the user's
+# overrides (the loss) reach both fine-tuning stages. About 4 h on 2 CPU threads (resumable), or bench/gpu_uraft.py
 # --recipe uraft_warm. Its product is the last stage's last.ckpt.
 base: uraft_long
 insert_after: finetuning
