@@ -183,7 +183,8 @@ def own_start_table(nets: dict, images: dict[str, np.ndarray], passes: int) -> l
     for name, net in nets.items():
         if not takes_warm_start(net.registrar):
             continue
-        errors = np.mean([own_start_errors(net.registrar, image, passes=passes, seed=i) for i, image in enumerate(images.values())], axis=0)
+        runs = [own_start_errors(net.registrar, image, passes=passes, seed=i) for i, image in enumerate(images.values())]
+        errors = np.mean(runs, axis=0)
         lines.append(f"| {name} | " + " | ".join(f"{errors[n - 1]:.3f}" for n in shown) + " |")
         print(lines[-1], flush=True)
     return lines

@@ -5,8 +5,9 @@ overrides that make its config (usually an experiment), where the next stage tak
 seconds per training step measured on this project's 2-core machine (the estimate printed before anything runs).
 The user's own command-line overrides apply to the stages marked ``takes_user_overrides`` (the last stage when
 none is marked); the others get only those that name the data or the seed (:data:`PASSED_TO_EVERY_STAGE`), so
-that ``loss=cyclic`` changes the fine-tuning, not the pre-training. A stage whose ``last.ckpt`` has reached its step count is skipped; one interrupted is resumed from
-it: rerunning the same command with the same ``paths.output_dir`` continues where it stopped.
+that ``loss=cyclic`` changes the fine-tuning, not the pre-training. A stage whose ``last.ckpt`` has reached its
+step count is skipped; one interrupted is resumed from it: rerunning the same command with the same
+``paths.output_dir`` continues where it stopped.
 """
 
 from __future__ import annotations
