@@ -78,7 +78,9 @@ def test_finished_stages_are_skipped_and_an_interrupted_one_is_resumed(tmp_path,
     _fake_checkpoint(second, 2)  # the second stage was interrupted at step 2
     assert stage_state(second) == "resume"
     assert run_recipe("test", stages, CONFIGS, [], tmp_path, fake_train) == {"val/ssim": 0.5}
-    assert "2 stages, about 8 min" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "2 stages, about 8 min" in printed
+    assert f"recipe test: the trained network is {tmp_path / 'second' / 'checkpoints' / 'last.ckpt'}" in printed
     first_ckpt = str(tmp_path / "first" / "checkpoints" / "last.ckpt")
     assert calls == [("first", None, None), ("second", str(tmp_path / "second" / "checkpoints" / "last.ckpt"), first_ckpt)]
     assert stage_state(first) == stage_state(second) == "done"
