@@ -44,6 +44,27 @@ def test_each_frame_starts_from_the_previous_flow():
     assert all(i is None for i in rec_cold.inits) and np.allclose(flows[..., 0], 1)
 
 
+class _Drifter(Registrar):
+    """The zero flow from zero; from a start, the start moved 5 px in x: a warm start that runs away."""
+
+    def forward(self, deformed, reference, flow_init=None):
+        zero = torch.zeros((deformed.shape[0], 2, *deformed.shape[-2:]))
+        return zero if flow_init is None else flow_init + torch.tensor([5.0, 0.0]).view(1, 2, 1, 1)
+
+
+def test_restart_when_worse_keeps_the_start_from_zero_where_the_warm_start_matches_worse():
+    frames = np.repeat(_video(1), 4, axis=0)  # a still video: zero motion matches exactly
+    drifting = register_sequence(frames, registrar=_Drifter())
+    np.testing.assert_allclose(drifting[:, 0, 0, 0], [0, 5, 10, 15])
+    kept = register_sequence(frames, registrar=_Drifter(), restart_when_worse=True)
+    assert np.abs(kept).max() == 0  # every warm answer matched worse than the one from zero
+    rec = _Recorder()  # frame 0 from zero, then each frame from its warm start and again from zero
+    register_sequence(frames, registrar=rec, restart_when_worse=True)
+    assert [i is None for i in rec.inits] == [True, False, True, False, True, False, True]  # frame 0, then warm + cold
+    with pytest.raises(ValueError, match="restart_when_worse: compares a warm start with a start from zero"):
+        StreamingRegistrar(DISRegistrar(), frames[0], warm_start=False, restart_when_worse=True)
+
+
 def test_without_warm_start_it_equals_register_per_frame():
     frames = _video(3)
     flows = register_sequence(frames, method="dis", warm_start=False)

@@ -16,7 +16,7 @@ import torch
 from tqdm.auto import tqdm
 
 from usflow.baselines.base import Registrar
-from usflow.flow import flow_to_numpy
+from usflow.flow import flow_to_numpy, warp
 from usflow.registration import as_unit_float, registrar_for
 
 __all__ = ["StreamingRegistrar", "register_sequence", "image_batch", "takes_warm_start"]
@@ -37,16 +37,23 @@ class StreamingRegistrar:
     ``fixed_role``: "reference" — flows ``u`` with ``frame(x) ≈ fixed(x + u(x))`` (the dataset's ground-truth
     direction); "deformed" — flows with ``fixed(x) ≈ frame(x + u(x))``, so ``warp(frame, u) ≈ fixed``: motion
     compensation onto the fixed frame. ``warm_start``: each frame starts from the flow of the frame before it
-    (registrars that take a ``flow_init``; the first frame starts from zero). A registrar with ``encode`` (RAFT)
+    (registrars that take a ``flow_init``; the first frame starts from zero). ``restart_when_worse`` (with
+    ``warm_start``): each frame is also registered from zero, and the flow whose warped image matches the other
+    image better (mean absolute grey difference, :func:`mismatch`) is kept and handed on: a tracker that falls back
+    to zero where its warm start has drifted, at twice the cost per frame. A registrar with ``encode`` (RAFT)
     encodes the fixed frame once. :meth:`reset` starts again without rebuilding the registrar. Frames go to the
     device of the registrar's parameters (a network moved to a GPU tracks there); flows come back as numpy.
     """
 
-    def __init__(self, registrar: Registrar, fixed: np.ndarray, *, fixed_role: str = "reference", warm_start: bool = True):
+    def __init__(self, registrar: Registrar, fixed: np.ndarray, *, fixed_role: str = "reference", warm_start: bool = True,
+                 restart_when_worse: bool = False):
         if fixed_role not in ROLES:
             raise ValueError(f"fixed_role: expected one of {', '.join(ROLES)}, got {fixed_role!r}")
         if warm_start and not takes_warm_start(registrar):
             raise ValueError(f"warm_start: {type(registrar).__name__} takes no flow_init; use warm_start=False")
+        if restart_when_worse and not warm_start:
+            raise ValueError("restart_when_worse: compares a warm start with a start from zero; it needs warm_start=True")
+        self.restart_when_worse = restart_when_worse
         self.registrar = registrar.eval()
         self.device = next(registrar.parameters(), torch.empty(0)).device
         self.fixed_role = fixed_role
@@ -69,16 +76,29 @@ class StreamingRegistrar:
             raise ValueError(f"frame: expected the fixed frame's shape {tuple(self._fixed.shape[-2:])}, "
                              f"got {tuple(moving.shape[-2:])}")
         deformed, reference = (moving, self._fixed) if self.fixed_role == "reference" else (self._fixed, moving)
-        kwargs = {}
-        if self.warm_start and self._previous is not None:
-            kwargs["flow_init"] = self._previous
-        if self._features is not None:
-            kwargs[f"{self.fixed_role}_features"] = self._features
-            flow = self.registrar.iterations(deformed, reference, **kwargs)[-1]
-        else:
-            flow = self.registrar(deformed, reference, **kwargs)
+        start = self._previous if self.warm_start else None
+        flow = self._register(deformed, reference, start)
+        if self.restart_when_worse and start is not None:
+            cold = self._register(deformed, reference, None)
+            if mismatch(deformed, reference, cold) < mismatch(deformed, reference, flow):
+                flow = cold
         self._previous = flow
         return flow_to_numpy(flow[0]).astype(np.float32)
+
+    def _register(self, deformed: torch.Tensor, reference: torch.Tensor, start: torch.Tensor | None) -> torch.Tensor:
+        """The registrar's flow ``(1, 2, H, W)`` from ``start`` (``None``: zero), with the fixed frame's cached features."""
+        kwargs = {} if start is None else {"flow_init": start}
+        if self._features is None:
+            return self.registrar(deformed, reference, **kwargs)
+        features = {f"{self.fixed_role}_features": self._features}
+        return self.registrar.iterations(deformed, reference, **kwargs, **features)[-1]
+
+
+def mismatch(deformed: torch.Tensor, reference: torch.Tensor, flow: torch.Tensor) -> float:
+    """Mean absolute grey difference between ``deformed`` and ``reference`` warped by ``flow`` (``deformed(x) ≈
+    reference(x + u(x))``; images ``(1, 1, H, W)``, flow ``(1, 2, H, W)``): how well a flow explains the pair, with
+    no ground truth."""
+    return float((warp(reference, flow) - deformed).abs().mean())
 
 
 def image_batch(image: np.ndarray, name: str = "image") -> torch.Tensor:
@@ -88,15 +108,16 @@ def image_batch(image: np.ndarray, name: str = "image") -> torch.Tensor:
 
 def register_sequence(frames: Iterable[np.ndarray] | np.ndarray, *, method: str = "uraft", checkpoint: str | None = None,
                       registrar: Registrar | None = None, fixed: int = 0, fixed_role: str = "reference",
-                      warm_start: bool = True, num_iters: int | None = None, progress: bool = False) -> np.ndarray:
+                      warm_start: bool = True, restart_when_worse: bool = False, num_iters: int | None = None,
+                      progress: bool = False) -> np.ndarray:
     """Flows ``(N, H, W, 2)`` between frame ``fixed`` of ``frames`` (``(N, H, W)``) and every frame, in order.
 
     ``fixed_role`` as in :class:`StreamingRegistrar`: "reference" gives flows from the fixed frame to each frame
     (``frames[i](x) ≈ frames[fixed](x + u_i(x))``), "deformed" the flows that warp each frame onto it
     (``warp(frames[i], u_i) ≈ frames[fixed]``). The registrar is ``registrar`` if given, else
     :func:`usflow.registration.registrar_for` (``method``, ``checkpoint``, ``num_iters`` as in
-    :func:`usflow.register`). ``warm_start`` as in :class:`StreamingRegistrar` (a registrar that takes no warm
-    start, e.g. "identity", registers every frame from zero).
+    :func:`usflow.register`). ``warm_start`` and ``restart_when_worse`` as in :class:`StreamingRegistrar` (a
+    registrar that takes no warm start, e.g. "identity", registers every frame from zero).
     """
     frames = np.asarray(frames)
     if frames.ndim != 3 or len(frames) < 1:
@@ -104,6 +125,8 @@ def register_sequence(frames: Iterable[np.ndarray] | np.ndarray, *, method: str 
     if not 0 <= fixed < len(frames):
         raise ValueError(f"fixed: expected a frame index in 0..{len(frames) - 1}, got {fixed}")
     net = registrar if registrar is not None else registrar_for(method, checkpoint, num_iters)
-    stream = StreamingRegistrar(net, frames[fixed], fixed_role=fixed_role, warm_start=warm_start and takes_warm_start(net))
+    warm = warm_start and takes_warm_start(net)
+    stream = StreamingRegistrar(net, frames[fixed], fixed_role=fixed_role, warm_start=warm,
+                                restart_when_worse=restart_when_worse and warm)
     bar = tqdm(frames, desc=f"registering {len(frames)} frames", unit="frame", disable=not progress)
     return np.stack([stream(frame) for frame in bar])

@@ -112,7 +112,8 @@ def evaluate_respiratory(cfg: DictConfig) -> list[dict]:
             log.info("respiratory: %s on %s (%d frames)", name, seq.name, len(seq))
             start = time.perf_counter()
             warm = bool(cfg.respiratory.warm_start) and takes_warm_start(net)
-            flows = register_sequence(frames, registrar=net, fixed_role="deformed", warm_start=warm, progress=True)
+            flows = register_sequence(frames, registrar=net, fixed_role="deformed", warm_start=warm,
+                                      restart_when_worse=bool(cfg.respiratory.restart_when_worse), progress=True)
             seconds = time.perf_counter() - start
             compensated = np.stack([np.clip(warp(f / 255.0, v) * 255, 0, 255).round().astype(np.uint8)
                                     for f, v in zip(frames, flows)])
