@@ -92,3 +92,13 @@ def test_uraft_fine_tunes_on_needle_pairs_by_frame_gap(tmp_path):
     assert len(RegistrationDataModule(str(root), train_fraction=0.1).split_sequences("train")) == 1  # at least one
     with pytest.raises(ValueError, match=r"train_fraction: expected a fraction in \(0, 1\], got 0"):
         RegistrationDataModule(str(root), train_fraction=0)
+
+
+def test_respiratory_restart_when_worse_reaches_the_tracker(respiratory_set, tmp_path, monkeypatch):
+    import usflow.cli.applications as applications
+
+    calls, register = [], applications.register_sequence
+    monkeypatch.setattr(applications, "register_sequence", lambda *a, **k: calls.append(k) or register(*a, **k))
+    _eval(["task=respiratory", f"video.root={respiratory_set}", "video.rows=[dis]", "respiratory.restart_when_worse=true",
+           "respiratory.write_video=false"], tmp_path / "resp")
+    assert calls and all(k["warm_start"] and k["restart_when_worse"] for k in calls)
