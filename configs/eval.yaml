@@ -77,7 +77,7 @@ video:
   rows: [identity, farneback, farneback_by_criterion, dis, dis_by_criterion]
 respiratory:
   warm_start: true        # each frame starts from the previous frame's flow (methods that take one)
-  restart_when_worse: false  # with warm_start: also from zero each frame, keeping the better-matching flow (2x the time)
+  restart_when_worse: false  # with warm_start: also from zero each frame, keeping the better-matching flow (2 passes a frame)
   measure_with: farneback # re-registers the compensated frames to the first (the same registrar for every row)
   band_bpm: [4.0, 60.0]   # where the spectrum's peak is searched
   write_video: true       # first sequence: an mp4 and an image strip of the compensation per method

@@ -40,7 +40,7 @@ class StreamingRegistrar:
     (registrars that take a ``flow_init``; the first frame starts from zero). ``restart_when_worse`` (with
     ``warm_start``): each frame is also registered from zero, and the flow whose warped image matches the other
     image better (mean absolute grey difference, :func:`mismatch`) is kept and handed on: a tracker that falls back
-    to zero where its warm start has drifted, at twice the cost per frame. A registrar with ``encode`` (RAFT)
+    to zero where its warm start has drifted, at two registrations per frame. A registrar with ``encode`` (RAFT)
     encodes the fixed frame once. :meth:`reset` starts again without rebuilding the registrar. Frames go to the
     device of the registrar's parameters (a network moved to a GPU tracks there); flows come back as numpy.
     """
