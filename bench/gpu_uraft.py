@@ -102,8 +102,8 @@ def main() -> None:
 
     from usflow.cli.common import compose_config
     from usflow.cli.evaluate import evaluate
-    from usflow.cli.recipe import (link_earlier_stages, load_recipe, product_checkpoint, recipe_file, run_recipe, stage_configs,
-                                   user_override_stages)
+    from usflow.cli.recipe import (link_earlier_stages, load_recipe, product_checkpoint, recipe_file, run_recipe,
+                                   shared_stage_count, stage_configs)
     from usflow.cli.train import train
 
     try:
@@ -119,7 +119,7 @@ def main() -> None:
     stages = gpu_stages(args, recipe, counts)
     log = ["| run | steps per stage | minutes |", "|---|---|---|"]
     steps = " + ".join(f"{s.name} {n}" for s, n in zip(stages, counts))
-    own = ", ".join(s.name for s in stages[min(user_override_stages(stages)):])  # trained again for each loss
+    own = ", ".join(s.name for s in stages[shared_stage_count(stages):])  # trained again for each loss
     checkpoints, names = [], []
     for seed in args.seeds:
         for loss in args.losses:

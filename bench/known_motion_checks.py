@@ -176,7 +176,7 @@ def own_start_table(nets: dict, images: dict[str, np.ndarray], passes: int) -> l
     """Table lines of :func:`own_start_errors` (mean over ``images``, frame ``i`` warped from seed ``i``) after passes
     1, 2, 4, … and ``passes``, for every registrar of ``nets`` (:class:`Memoized`) that takes a warm start; each row
     is printed as it is done."""
-    shown = sorted({*(2 ** k for k in range(passes.bit_length()) if 2 ** k <= passes), passes})
+    shown = sorted({*(2 ** k for k in range(passes.bit_length())), passes})
     lines = ["", f"Error (px, mean over the {len(images)} frames) on a smooth warp of up to 4 px after each pass, the first "
              "from zero flow and each next one from the previous pass's flow.", "",
              "| registrar | " + " | ".join(f"pass {n}" for n in shown) + " |", "|---|" + "---|" * len(shown)]

@@ -126,7 +126,7 @@ def stage_configs(config_dir: str | Path, stages: list[Stage], user_overrides: l
     """Each stage's composed config, writing to ``<output_dir>/<stage name>`` and starting from the previous
     stage's checkpoint."""
     own = [o for o in user_overrides if not o.startswith((*RECIPE_CHOICES, "paths.output_dir=", "ckpt_path="))]
-    takers = user_override_stages(stages)
+    takers = _user_override_stages(stages)
     configs, previous = [], None
     for i, stage in enumerate(stages):
         passed = own if i in takers else passed_to_every_stage(own)
@@ -137,10 +137,16 @@ def stage_configs(config_dir: str | Path, stages: list[Stage], user_overrides: l
     return configs
 
 
-def user_override_stages(stages: list[Stage]) -> set[int]:
+def _user_override_stages(stages: list[Stage]) -> set[int]:
     """The indices of the stages the user's command-line overrides reach: those with ``takes_user_overrides``, or
     the last stage when none has it."""
     return {i for i, stage in enumerate(stages) if stage.takes_user_overrides} or {len(stages) - 1}
+
+
+def shared_stage_count(stages: list[Stage]) -> int:
+    """How many leading stages see only the seed and the data of a command line (those before the first that takes
+    the user's overrides): runs that differ in anything else can share them (:func:`link_earlier_stages`)."""
+    return min(_user_override_stages(stages))
 
 
 def product_checkpoint(stages: list[Stage], output_dir: str | Path) -> Path:
@@ -176,7 +182,7 @@ def link_earlier_stages(stages: list[Stage], source_dir: str | Path, output_dir:
     as it is."""
     output_dir = Path(output_dir)
     output_dir.mkdir(parents=True, exist_ok=True)
-    for stage in stages[:min(user_override_stages(stages))]:
+    for stage in stages[:shared_stage_count(stages)]:
         link = output_dir / stage.name
         if not link.exists() and not link.is_symlink():
             link.symlink_to((Path(source_dir) / stage.name).resolve(), target_is_directory=True)

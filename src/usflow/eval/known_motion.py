@@ -60,8 +60,7 @@ def known_motion_checks(
         return a + rng.normal(0.0, noise_grey / 255.0, a.shape).astype(np.float32)
 
     def error(flow: np.ndarray, truth: np.ndarray) -> float:
-        keep = inner & source_inside(truth)
-        return float(np.linalg.norm(flow - truth, axis=-1)[keep].mean())
+        return _mean_error(flow, truth, inner)
 
     zero = np.zeros((*reference.shape, 2), np.float32)
     shift = _constant(reference.shape, shift_px)
@@ -90,9 +89,9 @@ def own_start_errors(registrar, image: np.ndarray, *, passes: int = 12, warp_px:
         raise ValueError(f"passes: expected at least 1, got {passes}")
     reference = _unit_frame(image)
     truth = smooth_warp(reference.shape, np.random.default_rng(seed), warp_px)
-    keep = _inner(reference.shape, margin) & source_inside(truth)
+    inner = _inner(reference.shape, margin)
     deformed, fixed = _batch(warp(reference, truth)), _batch(reference)
-    error = lambda flow: float(np.linalg.norm(flow_to_numpy(flow[0]) - truth, axis=-1)[keep].mean())  # noqa: E731
+    error = lambda flow: _mean_error(flow_to_numpy(flow[0]), truth, inner)  # noqa: E731
     flow = registrar(deformed, fixed)
     errors = [error(flow)]
     for _ in range(passes - 1):
@@ -203,6 +202,12 @@ def _inner(shape: tuple[int, int], margin: int) -> np.ndarray:
     inner = np.zeros(shape, bool)
     inner[margin:-margin, margin:-margin] = True
     return inner
+
+
+def _mean_error(flow: np.ndarray, truth: np.ndarray, inner: np.ndarray) -> float:
+    """Mean |flow − truth| px of two ``(H, W, 2)`` flows over the ``inner`` ``(H, W)`` pixels whose source under
+    ``truth`` lies inside the image."""
+    return float(np.linalg.norm(flow - truth, axis=-1)[inner & source_inside(truth)].mean())
 
 
 def _registered(registrar, deformed: np.ndarray, reference: np.ndarray) -> np.ndarray:
