@@ -16,7 +16,8 @@ import torch
 from tqdm.auto import tqdm
 
 from usflow.baselines.base import Registrar
-from usflow.flow import flow_to_numpy, warp
+from usflow.eval.criteria import photometric_gain
+from usflow.flow import flow_to_numpy
 from usflow.registration import as_unit_float, registrar_for
 
 __all__ = ["StreamingRegistrar", "register_sequence", "image_batch", "takes_warm_start"]
@@ -39,9 +40,9 @@ class StreamingRegistrar:
     compensation onto the fixed frame. ``warm_start``: each frame starts from the flow of the frame before it
     (registrars that take a ``flow_init``; the first frame starts from zero). ``restart_when_worse`` (with
     ``warm_start``): each frame is also registered from zero, and the flow whose warped image matches the other
-    image better (mean absolute grey difference, :func:`mismatch`) is kept and handed on: a tracker that falls back
-    to zero where its warm start has drifted, at two registrations per frame. A registrar with ``encode`` (RAFT)
-    encodes the fixed frame once. :meth:`reset` starts again without rebuilding the registrar. Frames go to the
+    image better (the criterion's SSIM gain, :func:`usflow.eval.criteria.photometric_gain`; no ground truth) is
+    kept and handed on: a tracker that falls back to zero where its warm start has drifted, at two registrations
+    per frame. A registrar with ``encode`` (RAFT) encodes the fixed frame once. :meth:`reset` starts again without rebuilding the registrar. Frames go to the
     device of the registrar's parameters (a network moved to a GPU tracks there); flows come back as numpy.
     """
 
@@ -80,7 +81,7 @@ class StreamingRegistrar:
         flow = self._register(deformed, reference, start)
         if self.restart_when_worse and start is not None:
             cold = self._register(deformed, reference, None)
-            if mismatch(deformed, reference, cold) < mismatch(deformed, reference, flow):
+            if photometric_gain(reference, deformed, cold).item() > photometric_gain(reference, deformed, flow).item():
                 flow = cold
         self._previous = flow
         return flow_to_numpy(flow[0]).astype(np.float32)
@@ -92,13 +93,6 @@ class StreamingRegistrar:
             return self.registrar(deformed, reference, **kwargs)
         features = {f"{self.fixed_role}_features": self._features}
         return self.registrar.iterations(deformed, reference, **kwargs, **features)[-1]
-
-
-def mismatch(deformed: torch.Tensor, reference: torch.Tensor, flow: torch.Tensor) -> float:
-    """Mean absolute grey difference between ``deformed`` and ``reference`` warped by ``flow`` (``deformed(x) ≈
-    reference(x + u(x))``; images ``(1, 1, H, W)``, flow ``(1, 2, H, W)``): how well a flow explains the pair, with
-    no ground truth."""
-    return float((warp(reference, flow) - deformed).abs().mean())
 
 
 def image_batch(image: np.ndarray, name: str = "image") -> torch.Tensor:
