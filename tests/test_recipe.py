@@ -1,6 +1,7 @@
 """Recipes: a model trained in stages (usflow.cli.recipe), e.g. `python train.py model=uraft loss=cyclic`."""
 
 import os
+import shlex
 import subprocess
 import sys
 from pathlib import Path
@@ -207,7 +208,7 @@ def _documented_warm_start_command() -> list[str]:
     """The train.py overrides weights/README.md gives for weights/uraft.pt's last stage."""
     section = (ROOT / "weights" / "README.md").read_text().split("## `uraft.pt`")[1].split("\n## ")[0]
     command = section.split("```bash\n")[1].split("```")[0].replace("\\\n", " ").splitlines()[0]
-    return command.split("train.py", 1)[1].split()
+    return shlex.split(command.split("train.py", 1)[1])
 
 
 def test_the_warm_recipe_makes_the_shipped_networks_documented_continuation_after_the_fine_tuning(tmp_path):
@@ -224,6 +225,7 @@ def test_the_warm_recipe_makes_the_shipped_networks_documented_continuation_afte
     long = stage_configs(CONFIGS, load_recipe(recipe_file("uraft_long", CONFIGS)), ["loss=fa_cyclic", "seed=2"], tmp_path)
     assert all(OmegaConf.select(mine, k) == OmegaConf.select(theirs, k) for mine, theirs in zip(configs, long)
                for k in ("loss", "data", "trainer.max_steps", "model.net.pretrained"))  # the first four are uraft_long's
-    assert round(sum(estimate_minutes(warm, configs))) == 236  # 201 + 2 + 300 steps at 6.5 s
+    assert warm_start.data.train_pairs.reference_force_n == [2.0, 22.0]  # pairs between any two frames
+    assert round(sum(estimate_minutes(warm, configs))) == 252  # 201 + 18 (the teacher's 4410 pairs) + 300 steps at 6.5 s
     assert product_checkpoint(warm, tmp_path) == tmp_path / "warm_start" / "checkpoints" / "last.ckpt"
     assert product_checkpoint(URAFT, tmp_path) == tmp_path / "finetuning" / "checkpoints" / "best.ckpt"

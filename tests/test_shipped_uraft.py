@@ -25,12 +25,12 @@ WEIGHTS = ROOT / "weights" / "uraft.pt"
 REAL_FRAMES = Path(__file__).parent / "fixtures" / "real_frames.npz"
 LIMITS = {"identical_px": 0.1, "noisy_copies_px": 0.1, "shift_error_px": 0.5, "warp_error_px": 0.5}
 GROUPS = {"zero motion": ("identical_px", "noisy_copies_px"), "known motion": ("shift_error_px", "warp_error_px")}
-# measured on weights/uraft.pt (sha256 913246bd…), px
+# measured on weights/uraft.pt (sha256 cfb4f0dc…), px
 NOT_YET = {
-    ("aloka_pelvis", "zero motion"): "identical 0.126, noisy copies 0.173",
-    ("aloka_pelvis", "known motion"): "shift 0.814, warp 0.741",
-    ("ge_lymph", "known motion"): "shift 0.675 (warp 0.482 passes)",
-    ("ge_lymph_left", "known motion"): "shift 0.587, warp 0.551",
+    ("aloka_pelvis", "zero motion"): "identical 0.148, noisy copies 0.170",
+    ("aloka_pelvis", "known motion"): "shift 0.781, warp 0.756",
+    ("ge_lymph", "known motion"): "shift 0.728 (warp 0.473 passes)",
+    ("ge_lymph_left", "known motion"): "shift 0.584, warp 0.545",
 }
 
 with np.load(REAL_FRAMES) as _data:
