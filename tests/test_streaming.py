@@ -44,29 +44,26 @@ def test_each_frame_starts_from_the_previous_flow():
     assert all(i is None for i in rec_cold.inits) and np.allclose(flows[..., 0], 1)
 
 
-class _Drifter(Registrar):
-    """The zero flow from zero; from a start, the start moved 5 px in x: a warm start that runs away."""
+class _Stepper(Registrar):
+    """The zero flow from zero; from a start, the start moved ``step_px`` in x (a warm start that runs away, or
+    one that follows a steady motion)."""
+
+    def __init__(self, step_px: float):
+        super().__init__()
+        self.step_px = step_px
 
     def forward(self, deformed, reference, flow_init=None):
         zero = torch.zeros((deformed.shape[0], 2, *deformed.shape[-2:]))
-        return zero if flow_init is None else flow_init + torch.tensor([5.0, 0.0]).view(1, 2, 1, 1)
-
-
-class _Follower(Registrar):
-    """The zero flow from zero; from a start, the start plus one frame of _video's motion (−0.8 px in x)."""
-
-    def forward(self, deformed, reference, flow_init=None):
-        zero = torch.zeros((deformed.shape[0], 2, *deformed.shape[-2:]))
-        return zero if flow_init is None else flow_init + torch.tensor([-0.8, 0.0]).view(1, 2, 1, 1)
+        return zero if flow_init is None else flow_init + torch.tensor([self.step_px, 0.0]).view(1, 2, 1, 1)
 
 
 def test_restart_when_worse_keeps_the_start_from_zero_where_the_warm_start_matches_worse():
     frames = np.repeat(_video(1), 4, axis=0)  # a still video: zero motion matches exactly
-    drifting = register_sequence(frames, registrar=_Drifter())
+    drifting = register_sequence(frames, registrar=_Stepper(5.0))
     np.testing.assert_allclose(drifting[:, 0, 0, 0], [0, 5, 10, 15])
-    kept = register_sequence(frames, registrar=_Drifter(), restart_when_worse=True)
+    kept = register_sequence(frames, registrar=_Stepper(5.0), restart_when_worse=True)
     assert np.abs(kept).max() == 0  # every warm answer matched worse than the one from zero
-    moving = register_sequence(_video(4), registrar=_Follower(), restart_when_worse=True)
+    moving = register_sequence(_video(4), registrar=_Stepper(-0.8), restart_when_worse=True)  # _video's motion
     np.testing.assert_allclose(moving[:, 0, 0, 0], [0, -0.8, -1.6, -2.4], atol=1e-6)  # warm answers that match better stay
     rec = _Recorder()  # frame 0 from zero, then each frame from its warm start and again from zero
     register_sequence(frames, registrar=rec, restart_when_worse=True)

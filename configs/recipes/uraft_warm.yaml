@@ -5,7 +5,7 @@
 # others. The recipe of weights/uraft.pt (docs/registration.md, "Warm-start training from the shipped network (a
 # pilot)" and "Pairs between any two frames in the warm-start stage"):
 # `python train.py model=uraft loss=fa_cyclic seed=2 recipe=uraft_warm` (`make uraft`); the user's
-# overrides (the loss) reach both fine-tuning stages. About 4 h on 2 CPU threads (resumable), or bench/gpu_uraft.py
+# overrides (the loss) reach both fine-tuning stages. About 4 h 10 on 2 CPU threads (resumable), or bench/gpu_uraft.py
 # --recipe uraft_warm. Its product is the last stage's last.ckpt.
 base: uraft_long
 insert_after: finetuning

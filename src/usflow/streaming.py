@@ -42,8 +42,9 @@ class StreamingRegistrar:
     ``warm_start``): each frame is also registered from zero, and the flow whose warped image matches the other
     image better (the criterion's SSIM gain, :func:`usflow.eval.criteria.photometric_gain`; no ground truth) is
     kept and handed on: a tracker that falls back to zero where its warm start has drifted, at two registrations
-    per frame. A registrar with ``encode`` (RAFT) encodes the fixed frame once. :meth:`reset` starts again without rebuilding the registrar. Frames go to the
-    device of the registrar's parameters (a network moved to a GPU tracks there); flows come back as numpy.
+    per frame. A registrar with ``encode`` (RAFT) encodes the fixed frame once. :meth:`reset` starts again without
+    rebuilding the registrar. Frames go to the device of the registrar's parameters (a network moved to a GPU
+    tracks there); flows come back as numpy.
     """
 
     def __init__(self, registrar: Registrar, fixed: np.ndarray, *, fixed_role: str = "reference", warm_start: bool = True,
