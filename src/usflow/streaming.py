@@ -16,7 +16,7 @@ import torch
 from tqdm.auto import tqdm
 
 from usflow.baselines.base import Registrar
-from usflow.eval.criteria import photometric_gain
+from usflow.eval.criteria import warped_similarity
 from usflow.flow import flow_to_numpy
 from usflow.registration import as_unit_float, registrar_for
 
@@ -40,11 +40,11 @@ class StreamingRegistrar:
     compensation onto the fixed frame. ``warm_start``: each frame starts from the flow of the frame before it
     (registrars that take a ``flow_init``; the first frame starts from zero). ``restart_when_worse`` (with
     ``warm_start``): each frame is also registered from zero, and the flow whose warped image matches the other
-    image better (the criterion's SSIM gain, :func:`usflow.eval.criteria.photometric_gain`; no ground truth) is
-    kept and handed on: a tracker that falls back to zero where its warm start has drifted, at two registrations
-    per frame. A registrar with ``encode`` (RAFT) encodes the fixed frame once. :meth:`reset` starts again without
-    rebuilding the registrar. Frames go to the device of the registrar's parameters (a network moved to a GPU
-    tracks there); flows come back as numpy.
+    image better (the SSIM of the criterion's photometric gain, :func:`usflow.eval.criteria.warped_similarity`;
+    no ground truth) is kept and handed on: a tracker that falls back to zero where its warm start has drifted,
+    at two registrations per frame. A registrar with ``encode`` (RAFT) encodes the fixed frame once. :meth:`reset`
+    starts again without rebuilding the registrar. Frames go to the device of the registrar's parameters (a
+    network moved to a GPU tracks there); flows come back as numpy.
     """
 
     def __init__(self, registrar: Registrar, fixed: np.ndarray, *, fixed_role: str = "reference", warm_start: bool = True,
@@ -82,7 +82,8 @@ class StreamingRegistrar:
         flow = self._register(deformed, reference, start)
         if self.restart_when_worse and start is not None:
             cold = self._register(deformed, reference, None)
-            if photometric_gain(reference, deformed, cold).item() > photometric_gain(reference, deformed, flow).item():
+            warm_match, cold_match = (warped_similarity(reference, deformed, f).item() for f in (flow, cold))
+            if cold_match > warm_match:
                 flow = cold
         self._previous = flow
         return flow_to_numpy(flow[0]).astype(np.float32)

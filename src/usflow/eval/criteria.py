@@ -28,9 +28,15 @@ LAMBDA_FB = 0.02  # per px of forward-backward error; fixed before any tuning, n
 LAMBDA_FOLD = 0.01  # per % of folding pixels; fixed before any tuning, not to be fitted to a benchmark
 
 
+def warped_similarity(reference: torch.Tensor, deformed: torch.Tensor, flow: torch.Tensor) -> torch.Tensor:
+    """SSIM(warp(reference, flow), deformed) per pair ``(B,)``: how well ``flow`` ``(B, 2, H, W)`` explains the
+    images ``(B, 1, H, W)``, with no ground truth (flows of one pair compare by it directly)."""
+    return ssim(warp(reference, flow), deformed)
+
+
 def photometric_gain(reference: torch.Tensor, deformed: torch.Tensor, flow: torch.Tensor) -> torch.Tensor:
-    """SSIM(warp(reference, flow), deformed) − SSIM(reference, deformed), per pair ``(B,)``."""
-    return ssim(warp(reference, flow), deformed) - ssim(reference, deformed)
+    """:func:`warped_similarity` − SSIM(reference, deformed), per pair ``(B,)``."""
+    return warped_similarity(reference, deformed, flow) - ssim(reference, deformed)
 
 
 def forward_backward_error(forward: torch.Tensor, backward: torch.Tensor, region: torch.Tensor | None = None) -> torch.Tensor:

@@ -59,18 +59,16 @@ def known_motion_checks(
     def noisy(a: np.ndarray) -> np.ndarray:
         return a + rng.normal(0.0, noise_grey / 255.0, a.shape).astype(np.float32)
 
-    def error(flow: np.ndarray, truth: np.ndarray) -> float:
-        return _mean_error(flow, truth, inner)
-
     zero = np.zeros((*reference.shape, 2), np.float32)
     shift = _constant(reference.shape, shift_px)
     smooth = smooth_warp(reference.shape, rng, warp_px)
-    return {
-        "identical_px": error(_registered(registrar, reference, reference), zero),
-        "noisy_copies_px": error(_registered(registrar, noisy(reference), noisy(reference)), zero),
-        "shift_error_px": error(_registered(registrar, warp(reference, shift), reference), shift),
-        "warp_error_px": error(_registered(registrar, warp(reference, smooth), reference), smooth),
+    flows = {  # each check's flow, and the truth it is measured against
+        "identical_px": (_registered(registrar, reference, reference), zero),
+        "noisy_copies_px": (_registered(registrar, noisy(reference), noisy(reference)), zero),
+        "shift_error_px": (_registered(registrar, warp(reference, shift), reference), shift),
+        "warp_error_px": (_registered(registrar, warp(reference, smooth), reference), smooth),
     }
+    return {name: _mean_error(flow, truth, inner) for name, (flow, truth) in flows.items()}
 
 
 @torch.no_grad()
@@ -91,13 +89,10 @@ def own_start_errors(registrar, image: np.ndarray, *, passes: int = 12, warp_px:
     truth = smooth_warp(reference.shape, np.random.default_rng(seed), warp_px)
     inner = _inner(reference.shape, margin)
     deformed, fixed = _batch(warp(reference, truth)), _batch(reference)
-    error = lambda flow: _mean_error(flow_to_numpy(flow[0]), truth, inner)  # noqa: E731
-    flow = registrar(deformed, fixed)
-    errors = [error(flow)]
+    flows = [registrar(deformed, fixed)]
     for _ in range(passes - 1):
-        flow = registrar(deformed, fixed, flow_init=flow)
-        errors.append(error(flow))
-    return errors
+        flows.append(registrar(deformed, fixed, flow_init=flows[-1]))
+    return [_mean_error(flow_to_numpy(flow[0]), truth, inner) for flow in flows]
 
 
 @torch.no_grad()
