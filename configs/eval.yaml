@@ -18,6 +18,7 @@ defaults:
   - model@methods.demons_by_criterion: demons
   - model@methods.classical_chain_by_epe: classical_chain
   - model@methods.classical_chain_by_criterion: classical_chain
+  - model@methods.uraft_inverse_consistent: uraft_inverse_consistent   # weights/uraft.pt both ways
   - dataset@video.datasets.respiratory: respiratory   # the simulator settings of the default video test sets
   - dataset@video.datasets.needle: needle
   - data@synthesis.data: palpation_sequences   # task=synthesis: test locations and the registrar of K_const

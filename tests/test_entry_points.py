@@ -113,7 +113,8 @@ def _identity_epe(root):
 
 
 def test_eval_compares_methods_in_one_table(tiny_dataset, tmp_path):
-    """As `make demo` runs it: the baselines, the shipped network alone and pipeline, and the ground truth."""
+    """As `make demo` runs it: the baselines, the shipped network alone, run both ways and in a pipeline, and the
+    ground truth."""
     out = tmp_path / "eval"
     weights = Path(CONFIGS).parent / "weights"
     shipped = f"ckpt_path=[{weights / 'uraft.pt'},{weights / 'uraft_dis_vr_chain.pt'}]"
@@ -123,8 +124,9 @@ def test_eval_compares_methods_in_one_table(tiny_dataset, tmp_path):
     by = {(r["method"], r["pair_set"]): r for r in rows}
     tuned = {f"{family}_by_{rule}" for family in ("farneback", "dis", "classical_chain") for rule in ("epe", "criterion")}
     assert set(m for m, _ in by) == {"farneback", "dis", "demons", "identity", "mean_field", *tuned,
-                                     "uraft", "uraft+dis+vr", "ground truth"}
+                                     "uraft", "uraft_inverse_consistent", "uraft+dis+vr", "ground truth"}
     assert by[("uraft+dis+vr", "pairs_2N_10N")]["epe"] < by[("identity", "pairs_2N_10N")]["epe"]
+    assert by[("uraft_inverse_consistent", "pairs_2N_10N")]["epe"] < by[("identity", "pairs_2N_10N")]["epe"]
     assert by[("ground truth", "pairs_2N_10N")]["epe"] == 0.0
     assert 0 < by[("dis", "pairs_2N_10N")]["f_ssim"] <= 1
     assert by[("identity", "pairs_2N_10N")]["folding_pct"] == 0.0
