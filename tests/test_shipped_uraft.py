@@ -6,9 +6,10 @@ or for any choice): two identical copies and two copies with independent noise (
 (:func:`usflow.eval.known_motion.known_motion_checks`). The registrar receives two tensors and is never told that
 they are equal: with independent noise they are not.
 
-The checks the shipped file does not pass yet are strict expected failures that name its numbers
-(docs/registration.md, "The shipped network"): they fail the suite as soon as they start passing, so the record
-cannot go stale.
+The same checks gate the network run both ways (``eval.py``'s row ``uraft_inverse_consistent``,
+:class:`usflow.inverse_consistent.InverseConsistent`), reported under its own name. The checks a registrar does not
+pass yet are strict expected failures that name its numbers (docs/registration.md, "The shipped network" and "The
+network run both ways"): they fail the suite as soon as they start passing, so the record cannot go stale.
 """
 
 from pathlib import Path
@@ -17,6 +18,7 @@ import numpy as np
 import pytest
 
 from usflow.eval.known_motion import known_motion_checks
+from usflow.inverse_consistent import InverseConsistent
 from usflow.models.raft import RAFTRegistrar
 from usflow.registration import load_registrar
 
@@ -27,10 +29,12 @@ LIMITS = {"identical_px": 0.1, "noisy_copies_px": 0.1, "shift_error_px": 0.5, "w
 GROUPS = {"zero motion": ("identical_px", "noisy_copies_px"), "known motion": ("shift_error_px", "warp_error_px")}
 # measured on weights/uraft.pt (sha256 cfb4f0dc…), px
 NOT_YET = {
-    ("aloka_pelvis", "zero motion"): "identical 0.148, noisy copies 0.170",
-    ("aloka_pelvis", "known motion"): "shift 0.781, warp 0.756",
-    ("ge_lymph", "known motion"): "shift 0.728 (warp 0.473 passes)",
-    ("ge_lymph_left", "known motion"): "shift 0.584, warp 0.545",
+    ("uraft", "aloka_pelvis", "zero motion"): "identical 0.148, noisy copies 0.170",
+    ("uraft", "aloka_pelvis", "known motion"): "shift 0.781, warp 0.756",
+    ("uraft", "ge_lymph", "known motion"): "shift 0.728 (warp 0.473 passes)",
+    ("uraft", "ge_lymph_left", "known motion"): "shift 0.584, warp 0.545",
+    ("uraft_inverse_consistent", "aloka_pelvis", "known motion"): "shift 0.765, warp 0.764",
+    ("uraft_inverse_consistent", "ge_lymph", "known motion"): "shift 0.625 (warp 0.457 passes)",
 }
 
 with np.load(REAL_FRAMES) as _data:
@@ -39,24 +43,28 @@ with np.load(REAL_FRAMES) as _data:
 
 @pytest.fixture(scope="module")
 def checks():
+    """Each registrar's checks on each crop: ``{registrar: {crop: {check: px}}}``."""
     net = load_registrar(WEIGHTS)
     assert isinstance(net, RAFTRegistrar)  # the network alone: no pipeline, no classical stage
-    return {name: known_motion_checks(net, frame) for name, frame in FRAMES.items()}
+    registrars = {"uraft": net, "uraft_inverse_consistent": InverseConsistent(registrar=net)}
+    return {registrar: {name: known_motion_checks(run, frame) for name, frame in FRAMES.items()}
+            for registrar, run in registrars.items()}
 
 
 def _cases():
-    for name in sorted(FRAMES):
-        for group in GROUPS:
-            known = NOT_YET.get((name, group))
-            marks = [pytest.mark.xfail(strict=True, reason=f"weights/uraft.pt: {known}")] if known else []
-            yield pytest.param(name, group, marks=marks, id=f"{name}-{group.replace(' ', '_')}")
+    for registrar in ("uraft", "uraft_inverse_consistent"):
+        for name in sorted(FRAMES):
+            for group in GROUPS:
+                known = NOT_YET.get((registrar, name, group))
+                marks = [pytest.mark.xfail(strict=True, reason=f"{registrar}, weights/uraft.pt: {known}")] if known else []
+                yield pytest.param(registrar, name, group, marks=marks, id=f"{registrar}-{name}-{group.replace(' ', '_')}")
 
 
-@pytest.mark.parametrize("name, group", list(_cases()))
-def test_the_shipped_network_answers_known_motions_on_real_frames(checks, name, group):
-    results = checks[name]
+@pytest.mark.parametrize("registrar, name, group", list(_cases()))
+def test_the_shipped_network_answers_known_motions_on_real_frames(checks, registrar, name, group):
+    results = checks[registrar][name]
     failed = {k: round(results[k], 3) for k in GROUPS[group] if results[k] > LIMITS[k]}
-    assert not failed, f"{name}: above {LIMITS}: {failed}"
+    assert not failed, f"{registrar}, {name}: above {LIMITS}: {failed}"
 
 
 def test_the_fixture_is_the_shared_clinical_crops():
