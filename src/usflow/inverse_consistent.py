@@ -9,8 +9,8 @@ two halves for the same reason): a pattern that ``R`` reports whatever the image
 and ``v`` alike and cancels, so two identical frames give exactly zero motion when the pattern is constant and
 nearly zero otherwise; errors that differ between the two directions are halved in variance.
 
-It runs ``R`` twice per pair (both directions in one batch), so it costs about twice ``R``'s time, and it is
-reported under its own name (e.g. ``uraft_inverse_consistent``): the network run both ways is not the network
+It runs ``R`` on both directions as one batch, at up to twice ``R``'s time (U-RAFT at 256 px on 2 threads: 1.6
+times, docs/benchmarks.md), and it is reported under its own name (e.g. ``uraft_inverse_consistent``): the network run both ways is not the network
 alone. Nothing classical runs unless ``R`` is classical.
 """
 
