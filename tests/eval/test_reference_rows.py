@@ -13,7 +13,7 @@ from usflow.pipeline import Pipeline
 
 OTHER_METHODS = [f"~methods.{m}" for m in (
     "farneback", "farneback_by_epe", "farneback_by_criterion", "dis", "dis_by_epe", "dis_by_criterion",
-    "demons", "demons_by_epe", "demons_by_criterion", "classical_chain_by_criterion")]
+    "demons", "demons_by_epe", "demons_by_criterion", "classical_chain_by_criterion", "uraft_inverse_consistent")]
 
 
 def _hand_epe_of_the_mean_train_flow(root) -> float:
