@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import torch
+from scipy.ndimage import gaussian_filter
 
 from tests.conftest import save_registrar, smooth_field
 from usflow.baselines import DISRegistrar
@@ -54,18 +55,21 @@ def test_a_template_reported_whatever_the_images_cancels():
     assert torch.equal(InverseConsistent(registrar=inner)(frame, frame), torch.zeros(1, 2, 64, 64))
 
 
+def _mean_error(flow: torch.Tensor, truth: np.ndarray, margin: int = 8) -> float:
+    """Mean |flow − truth| in px of a ``(1, 2, H, W)`` flow against an ``(H, W, 2)`` one, ``margin`` px inside."""
+    error = np.linalg.norm(flow[0].permute(1, 2, 0).numpy() - truth, axis=-1)
+    return float(error[margin:-margin, margin:-margin].mean())
+
+
 def test_it_keeps_a_consistent_registrars_answer_on_a_known_warp():
     rng = np.random.default_rng(2)
-    from scipy.ndimage import gaussian_filter
-
     reference = gaussian_filter(rng.random((96, 96)), 1.2).astype(np.float32)
     reference = (reference - reference.min()) / np.ptp(reference)
     truth = smooth_field(96, rng, amplitude=2.5)
-    as_t = lambda a: torch.from_numpy(np.asarray(a, np.float32))[None, None]  # noqa: E731
-    deformed = as_t(warp(reference, truth))
+    deformed, fixed = (torch.from_numpy(a)[None, None] for a in (warp(reference, truth), reference))
     dis = DISRegistrar(finest_scale=0)
-    error = lambda f: float(np.linalg.norm(f[0].permute(1, 2, 0).numpy() - truth, axis=-1)[8:-8, 8:-8].mean())  # noqa: E731
-    alone, both_ways = error(dis(deformed, as_t(reference))), error(InverseConsistent(registrar=dis)(deformed, as_t(reference)))
+    alone = _mean_error(dis(deformed, fixed), truth)
+    both_ways = _mean_error(InverseConsistent(registrar=dis)(deformed, fixed), truth)
     assert both_ways < 0.5 and both_ways < alone + 0.05
 
 

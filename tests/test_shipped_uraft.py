@@ -56,8 +56,10 @@ def _cases():
         for name in sorted(FRAMES):
             for group in GROUPS:
                 known = NOT_YET.get((registrar, name, group))
-                marks = [pytest.mark.xfail(strict=True, reason=f"{registrar}, weights/uraft.pt: {known}")] if known else []
-                yield pytest.param(registrar, name, group, marks=marks, id=f"{registrar}-{name}-{group.replace(' ', '_')}")
+                reason = f"{registrar}, weights/uraft.pt: {known}"
+                marks = [pytest.mark.xfail(strict=True, reason=reason)] if known else []
+                case = f"{registrar}-{name}-{group.replace(' ', '_')}"
+                yield pytest.param(registrar, name, group, marks=marks, id=case)
 
 
 @pytest.mark.parametrize("registrar, name, group", list(_cases()))

@@ -10,8 +10,8 @@ and ``v`` alike and cancels, so two identical frames give exactly zero motion wh
 nearly zero otherwise; errors that differ between the two directions are halved in variance.
 
 It runs ``R`` on both directions as one batch, at up to twice ``R``'s time (U-RAFT at 256 px on 2 threads: 1.6
-times, docs/benchmarks.md), and it is reported under its own name (e.g. ``uraft_inverse_consistent``): the network run both ways is not the network
-alone. Nothing classical runs unless ``R`` is classical.
+times, docs/benchmarks.md), and it is reported under its own name (e.g. ``uraft_inverse_consistent``): the
+network run both ways is not the network alone. Nothing classical runs unless ``R`` is classical.
 """
 
 from __future__ import annotations
