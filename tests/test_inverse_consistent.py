@@ -8,7 +8,8 @@ from scipy.ndimage import gaussian_filter
 from tests.conftest import save_registrar, smooth_field
 from usflow.baselines import DISRegistrar
 from usflow.baselines.base import Registrar
-from usflow.flow import compose, warp
+from usflow.eval.metrics import end_point_error
+from usflow.flow import compose, flow_to_torch, warp
 from usflow.inverse_consistent import InverseConsistent
 from usflow.models.raft import RAFTRegistrar
 from usflow.registration import load_registrar
@@ -55,21 +56,17 @@ def test_a_template_reported_whatever_the_images_cancels():
     assert torch.equal(InverseConsistent(registrar=inner)(frame, frame), torch.zeros(1, 2, 64, 64))
 
 
-def _mean_error(flow: torch.Tensor, truth: np.ndarray, margin: int = 8) -> float:
-    """Mean |flow − truth| in px of a ``(1, 2, H, W)`` flow against an ``(H, W, 2)`` one, ``margin`` px inside."""
-    error = np.linalg.norm(flow[0].permute(1, 2, 0).numpy() - truth, axis=-1)
-    return float(error[margin:-margin, margin:-margin].mean())
-
-
 def test_it_keeps_a_consistent_registrars_answer_on_a_known_warp():
     rng = np.random.default_rng(2)
     reference = gaussian_filter(rng.random((96, 96)), 1.2).astype(np.float32)
     reference = (reference - reference.min()) / np.ptp(reference)
     truth = smooth_field(96, rng, amplitude=2.5)
     deformed, fixed = (torch.from_numpy(a)[None, None] for a in (warp(reference, truth), reference))
-    dis = DISRegistrar(finest_scale=0)
-    alone = _mean_error(dis(deformed, fixed), truth)
-    both_ways = _mean_error(InverseConsistent(registrar=dis)(deformed, fixed), truth)
+    inner = torch.zeros(1, 96, 96, dtype=torch.bool)
+    inner[:, 8:-8, 8:-8] = True
+    dis, gt = DISRegistrar(finest_scale=0), flow_to_torch(truth)[None]
+    alone = float(end_point_error(dis(deformed, fixed), gt, inner))
+    both_ways = float(end_point_error(InverseConsistent(registrar=dis)(deformed, fixed), gt, inner))
     assert both_ways < 0.5 and both_ways < alone + 0.05
 
 
