@@ -6,7 +6,7 @@ Returns flows in the project convention (:mod:`usflow.flow`): ``deformed(x) ≈ 
 from __future__ import annotations
 
 import importlib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
 
@@ -206,6 +206,28 @@ def export_weights(checkpoint: str | Path, out_path: str | Path, name: str | Non
     return _write_weights(out_path, ckpt["registrar"], {k: v for k, v in ckpt["state_dict"].items() if k.startswith("net.")},
                           name or ckpt.get("hyper_parameters", {}).get("name", out_path.stem),
                           **({"simulator_version": ckpt["simulator_version"]} if "simulator_version" in ckpt else {}))
+
+
+def average_weights(checkpoints: Sequence[str | Path], out_path: str | Path, name: str | None = None) -> Path:
+    """Write the uniform average of the networks of several checkpoints or weights files of one registrar (a
+    "model soup": fine-tunes of one start, averaged into one network of the same cost), named ``name`` in tables
+    (default: the file's stem). Every file must record the same registrar and parameters of the same shapes;
+    anything else is a one-line error naming the file. Written atomically; refuses to overwrite."""
+    if isinstance(checkpoints, (str, Path)) or len(checkpoints) < 2:
+        raise ValueError(f"checkpoints: expected a list of at least two files to average, got {checkpoints!r}")
+    out_path = _new_file(out_path)
+    records = [read_checkpoint(c) for c in checkpoints]
+    states = [{k: v for k, v in ckpt["state_dict"].items() if k.startswith("net.")} for ckpt in records]
+    first = checkpoints[0]
+    for path, ckpt, state in zip(checkpoints[1:], records[1:], states[1:]):
+        if ckpt["registrar"] != records[0]["registrar"]:
+            raise ValueError(f"checkpoints: {path} records {ckpt['registrar']}, but {first} records {records[0]['registrar']}")
+        shapes, first_shapes = ({k: tuple(v.shape) for k, v in s.items()} for s in (state, states[0]))
+        if shapes != first_shapes:
+            raise ValueError(f"checkpoints: {path}'s network has other parameters or shapes than {first}'s")
+    averaged = {k: torch.stack([s[k].float() for s in states]).mean(dim=0).to(v.dtype) for k, v in states[0].items()}
+    return _write_weights(out_path, records[0]["registrar"], averaged, name or out_path.stem,
+                          **({"simulator_version": records[0]["simulator_version"]} if "simulator_version" in records[0] else {}))
 
 
 def save_registrar(net: Registrar, out_path: str | Path, name: str | None = None) -> Path:
