@@ -2,7 +2,8 @@
 
     .venv/bin/python bench/known_motion_checks.py CHECKPOINT ... [--classical farneback dis] [--out FILE.md]
         [--frames real|validation|fluid_textures] [--threads 1] [--figure FILE.png] [--shift-gain PX ...]
-        [--translation-error PX ...] [--shift-parts] [--input-scale K] [--anechoic] [--iterations N] [--own-starts N]
+        [--translation-error PX ...] [--shift-parts] [--input-scale K] [--frame-scale S] [--anechoic] [--iterations N]
+        [--own-starts N]
 
 For each registrar (a usflow checkpoint or weights file: a network or a pipeline, ``FILE@K`` for stage ``K``
 of a pipeline alone; or a classical method by name) and each frame, :func:`usflow.eval.known_motion.known_motion_checks`: mean |u| between two identical
@@ -27,6 +28,9 @@ departure from a constant), and how closely that departure follows the flow repo
 (:func:`usflow.eval.known_motion.shift_error_parts`; nan where either flow is constant). ``--input-scale K``: every
 registrar runs on both frames upsampled K× and its flow is brought back, so each motion is K× larger in the
 registrar's own pixels (does a dead zone belong to the images, or to the registrar's pixel grid?).
+``--frame-scale S``: every frame is resampled S times its size before the checks (area below 1, bicubic above), and
+the known motions stay in its new pixels: the same anatomy from a scanner whose speckle spans S times as many
+pixels (how a registrar trained at one scale copes with images of another).
 ``--iterations N``: every network runs N update iterations instead of its trained count.
 ``--anechoic``: also the motion reported between identical copies on each frame's anechoic pixels (fluid,
 shadow) and on the rest (:func:`usflow.eval.known_motion.identical_motion_by_echo`): where a template lives.
@@ -42,6 +46,7 @@ import argparse
 import hashlib
 from pathlib import Path
 
+import cv2
 import matplotlib
 
 matplotlib.use("Agg")
@@ -84,6 +89,15 @@ def frames(kind: str) -> dict[str, np.ndarray]:
         datamodule = instantiate(compose("eval").data)
     datamodule.setup()
     return {seq.name: seq.load_image(0) for seq in datamodule.split_sequences("val")}
+
+
+def resampled(images: dict[str, np.ndarray], factor: float) -> dict[str, np.ndarray]:
+    """``images`` (named ``(H, W)`` uint8 frames) each resampled ``factor`` times its size (area averaging below 1,
+    bicubic above)."""
+    if factor == 1:
+        return images
+    interpolation = cv2.INTER_AREA if factor < 1 else cv2.INTER_CUBIC
+    return {name: cv2.resize(image, None, fx=factor, fy=factor, interpolation=interpolation) for name, image in images.items()}
 
 
 def registrar_name(spec: str) -> str:
@@ -208,6 +222,8 @@ def main() -> None:
                         help="also the identical-frame motion on the frames' anechoic pixels and on the rest")
     parser.add_argument("--input-scale", type=int, default=1, metavar="K",
                         help="run every registrar on the frames upsampled K times (motions K times larger in its pixels)")
+    parser.add_argument("--frame-scale", type=float, default=1.0, metavar="S",
+                        help="resample every frame S times its size first (the known motions in its new pixels)")
     parser.add_argument("--iterations", type=int, default=None, metavar="N",
                         help="run every network with N update iterations (default: its trained count)")
     parser.add_argument("--own-starts", type=int, default=0, metavar="N",
@@ -219,6 +235,8 @@ def main() -> None:
         parser.error(f"--iterations {args.iterations}: expected at least 1")
     if args.input_scale < 1:
         parser.error(f"--input-scale {args.input_scale}: expected a whole factor >= 1")
+    if not 0.25 <= args.frame_scale <= 4:
+        parser.error(f"--frame-scale {args.frame_scale}: expected a factor from 0.25 to 4")
     for option, shifts in (("--shift-gain", args.shift_gain), ("--translation-error", args.translation_error)):
         if any(px == 0 for px in shifts):
             parser.error(f"{option} {shifts}: expected non-zero shifts in px")
@@ -226,9 +244,10 @@ def main() -> None:
         if given and Path(given).exists():
             parser.error(f"--out, --figure {given}: exists; name a new file")
     torch.set_num_threads(args.threads)
-    images = frames(args.frames)
+    images = resampled(frames(args.frames), args.frame_scale)
     header = ["registrar", *[f"{c} (mean)" for c in CHECKS], *[f"{c} (worst)" for c in CHECKS]]
-    scaled = f", each registrar run on them upsampled {args.input_scale}x" if args.input_scale > 1 else ""
+    scaled = f", resampled {args.frame_scale:g}x" if args.frame_scale != 1 else ""
+    scaled += f", each registrar run on them upsampled {args.input_scale}x" if args.input_scale > 1 else ""
     scaled += f", each network with {args.iterations} update iterations" if args.iterations else ""
     lines = [f"Known-answer checks on {len(images)} {args.frames} frames (px){scaled}.", "",
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]

@@ -89,3 +89,19 @@ def test_own_start_errors_are_tabled_for_registrars_that_take_a_start(checks, tm
     assert len([float(c) for c in row.split("|")[2:-1]]) == 3
     with pytest.raises(SystemExit):
         checks(net, "--own-starts", "2", "--input-scale", "2")
+
+
+def test_frame_scale_resamples_the_frames_and_keeps_the_motions_in_their_new_pixels(checks, tmp_path):
+    real = checks.module.frames("real")
+    half = checks.module.resampled(real, 0.5)
+    assert all(half[k].shape == tuple(round(n / 2) for n in real[k].shape) and half[k].dtype == np.uint8 for k in real)
+    assert checks.module.resampled(real, 1.0) is real
+    out = tmp_path / "half.md"
+    checks("--classical", "identity", "--frame-scale", "0.5", "--out", str(out))
+    text = out.read_text()
+    row = next(line for line in text.splitlines() if line.startswith("| identity"))
+    shift_error = float(row.split("|")[4])
+    assert "3 real frames (px), resampled 0.5x." in text
+    assert shift_error == pytest.approx(math.hypot(2, 1), abs=1e-3)  # the (+2, -1) px shift, in the halved frames' pixels
+    with pytest.raises(SystemExit):
+        checks("--classical", "identity", "--frame-scale", "0")
