@@ -50,6 +50,20 @@ def test_the_mixture_of_motions_follows_its_probabilities():
     assert abs(share["zero"] - 0.3) < 0.1 and abs(share["shift"] - 0.3) < 0.1 and abs(share["warp"] - 0.4) < 0.1
 
 
+def test_a_magnified_image_is_moved_in_its_own_pixels():
+    ramp = np.tile(np.linspace(0.0, 1.0, 64, dtype=np.float32), (64, 1))  # grey rises by 1/63 per px along x
+    only = lambda **p: KnownMotion(noise=0.0, warps={"decorrelation": 0.0}, **p)  # noqa: E731
+    slopes = []
+    for seed in range(20):
+        pair = known_motion_pair(ramp, np.random.default_rng(seed), only(p_zero=0.0, p_shift=1.0, zoom_max=2.0))
+        reference = pair["reference"]
+        slopes.append(np.diff(reference[:, 8:-8], axis=1).mean() * 63)  # 1 / the magnification
+        np.testing.assert_allclose(pair["deformed"], warp(reference, pair["flow"]), atol=1e-5)  # moved after magnifying
+    assert 0.5 <= min(slopes) and max(slopes) < 1.0 and np.ptp(slopes) > 0.2  # magnified 1-2 times, each pair its own
+    plain = known_motion_pair(ramp, np.random.default_rng(0), only(p_zero=0.0, p_shift=1.0))
+    assert np.array_equal(plain["reference"], ramp)  # zoom_max 1 (the default) magnifies nothing
+
+
 def test_dataset_adds_a_pair_from_each_items_reference(tiny_dataset):
     pairs = ForcePairDataset(read_dataset(tiny_dataset).split("train"), PairSpec(2.0, (3.0, 22.0), 1.0), crop_size=48)
     torch.manual_seed(0)
@@ -65,7 +79,7 @@ def test_dataset_adds_a_pair_from_each_items_reference(tiny_dataset):
 
 @pytest.mark.parametrize("kwargs, message", [
     ({"p_zero": 0.8, "p_shift": 0.5}, "summing to <= 1"), ({"p_zero": -0.1}, "summing to <= 1"),
-    ({"noise": -1.0}, "shift_px, noise"), ({"warps": {"grid": 1}}, "grid"),
+    ({"noise": -1.0}, "shift_px, noise"), ({"warps": {"grid": 1}}, "grid"), ({"zoom_max": 0.5}, "zoom_max"),
 ])
 def test_bad_settings_are_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):

@@ -15,6 +15,9 @@ reference image alone:
 ``p_fluid`` (0 unless asked) the image first gets one large anechoic region (:func:`with_fluid_region`): clinical
 frames often hold fluid (bladder, cysts, vessels in long axis) where the two images share nothing but independent
 noise, so ``v`` there can only come from the tissue around it — and is zero between two copies of a frame.
+With ``zoom_max`` above 1 the image is first magnified by a factor uniform in [1, ``zoom_max``] and cropped back to
+its size (:func:`magnified`): the same tissue as a scanner whose speckle spans more pixels would show it, ``v`` in the
+magnified image's pixels.
 ``v`` is known by construction — it is not the simulator's ground truth, and the same pairs can be made from real scans. The
 loss (:class:`usflow.losses.registration.UnsupervisedRegistrationLoss`, ``known_motion_weight``) asks the network
 for ``v``: a flow that depends on what moved, not on the anatomy.
@@ -24,6 +27,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
+import cv2
 import numpy as np
 import torch
 from scipy.ndimage import gaussian_filter
@@ -46,7 +50,8 @@ class KnownMotion:
     """How the known motion ``v`` is drawn (module docstring); ``noise``: the largest std of the independent
     Gaussian noise added to each image, in [0, 1] grey units (0.01 ≈ 2.5 of 255 levels); ``warps``: a
     :class:`WarpDistribution`, or a dict of the settings that differ from :data:`SMALL_WARPS`; ``p_fluid``: how
-    often the image gets a large anechoic region before it is moved (:func:`with_fluid_region`)."""
+    often the image gets a large anechoic region before it is moved (:func:`with_fluid_region`); ``zoom_max``: the
+    largest magnification of the image before it is moved (:func:`magnified`; 1: none)."""
 
     p_zero: float = 0.25
     p_shift: float = 0.25
@@ -54,12 +59,15 @@ class KnownMotion:
     noise: float = 0.01
     warps: WarpDistribution = field(default_factory=lambda: SMALL_WARPS)
     p_fluid: float = 0.0
+    zoom_max: float = 1.0
 
     def __post_init__(self):
         if min(self.p_zero, self.p_shift) < 0 or self.p_zero + self.p_shift > 1:
             raise ValueError(f"p_zero, p_shift: expected probabilities summing to <= 1, got {self.p_zero}, {self.p_shift}")
         if not 0.0 <= self.p_fluid <= 1.0:
             raise ValueError(f"p_fluid: expected a probability in [0, 1], got {self.p_fluid}")
+        if not 1.0 <= self.zoom_max <= 4.0:
+            raise ValueError(f"zoom_max: expected a magnification from 1 (none) to 4, got {self.zoom_max}")
         if self.shift_px < 0 or self.noise < 0:
             raise ValueError(f"shift_px, noise: expected >= 0, got {self.shift_px}, {self.noise}")
         if isinstance(self.warps, dict):  # settings given in a config change SMALL_WARPS, the rest stay
@@ -70,6 +78,8 @@ def known_motion_pair(image: np.ndarray, rng: np.random.Generator, motion: Known
     """One pair from an ``(H, W)`` float image in [0, 1]: ``reference``, ``deformed`` ``(H, W)``, ``flow``
     ``(H, W, 2)`` (``v``, project convention) and ``valid`` ``(H, W)`` bool."""
     h, w = image.shape
+    if motion.zoom_max > 1:  # no draw at 1: earlier pairs unchanged
+        image = magnified(image, rng, rng.uniform(1.0, motion.zoom_max))
     if motion.p_fluid > 0 and rng.uniform() < motion.p_fluid:  # no draw at 0: earlier pairs unchanged
         image = with_fluid_region(image, rng)
     draw = rng.uniform()
@@ -87,6 +97,15 @@ def known_motion_pair(image: np.ndarray, rng: np.random.Generator, motion: Known
         return np.clip(a + rng.normal(0.0, rng.uniform(0.0, motion.noise), size=a.shape), 0.0, 1.0).astype(np.float32)
 
     return {"reference": noisy(image), "deformed": noisy(deformed), "flow": flow, "valid": source_inside(flow)}
+
+
+def magnified(image: np.ndarray, rng: np.random.Generator, factor: float) -> np.ndarray:
+    """A random ``(H, W)`` window of ``image`` ``(H, W)`` in [0, 1] magnified ``factor`` (>= 1) times (bicubic,
+    clipped to [0, 1])."""
+    h, w = image.shape
+    big = cv2.resize(image.astype(np.float32), (max(w, round(w * factor)), max(h, round(h * factor))), interpolation=cv2.INTER_CUBIC)
+    top, left = (int(rng.integers(0, n - m + 1)) for n, m in zip(big.shape, (h, w)))
+    return np.clip(big[top:top + h, left:left + w], 0.0, 1.0)
 
 
 def with_fluid_region(image: np.ndarray, rng: np.random.Generator) -> np.ndarray:
