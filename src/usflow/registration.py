@@ -204,8 +204,7 @@ def export_weights(checkpoint: str | Path, out_path: str | Path, name: str | Non
     out_path = _new_file(out_path)
     ckpt = read_checkpoint(checkpoint)
     return _write_weights(out_path, ckpt["registrar"], {k: v for k, v in ckpt["state_dict"].items() if k.startswith("net.")},
-                          name or ckpt.get("hyper_parameters", {}).get("name", out_path.stem),
-                          **({"simulator_version": ckpt["simulator_version"]} if "simulator_version" in ckpt else {}))
+                          name or ckpt.get("hyper_parameters", {}).get("name", out_path.stem), **_simulator_version(ckpt))
 
 
 def average_weights(checkpoints: Sequence[str | Path], out_path: str | Path, name: str | None = None) -> Path:
@@ -218,16 +217,24 @@ def average_weights(checkpoints: Sequence[str | Path], out_path: str | Path, nam
     out_path = _new_file(out_path)
     records = [read_checkpoint(c) for c in checkpoints]
     states = [{k: v for k, v in ckpt["state_dict"].items() if k.startswith("net.")} for ckpt in records]
-    first = checkpoints[0]
+    first, record, shapes = checkpoints[0], records[0]["registrar"], _shapes(states[0])
     for path, ckpt, state in zip(checkpoints[1:], records[1:], states[1:]):
-        if ckpt["registrar"] != records[0]["registrar"]:
-            raise ValueError(f"checkpoints: {path} records {ckpt['registrar']}, but {first} records {records[0]['registrar']}")
-        shapes, first_shapes = ({k: tuple(v.shape) for k, v in s.items()} for s in (state, states[0]))
-        if shapes != first_shapes:
+        if ckpt["registrar"] != record:
+            raise ValueError(f"checkpoints: {path} records {ckpt['registrar']}, but {first} records {record}")
+        if _shapes(state) != shapes:
             raise ValueError(f"checkpoints: {path}'s network has other parameters or shapes than {first}'s")
     averaged = {k: torch.stack([s[k].float() for s in states]).mean(dim=0).to(v.dtype) for k, v in states[0].items()}
-    return _write_weights(out_path, records[0]["registrar"], averaged, name or out_path.stem,
-                          **({"simulator_version": records[0]["simulator_version"]} if "simulator_version" in records[0] else {}))
+    return _write_weights(out_path, record, averaged, name or out_path.stem, **_simulator_version(records[0]))
+
+
+def _shapes(state_dict: dict) -> dict[str, tuple[int, ...]]:
+    """Each tensor's shape, by name."""
+    return {k: tuple(v.shape) for k, v in state_dict.items()}
+
+
+def _simulator_version(ckpt: dict) -> dict:
+    """The ``simulator_version`` entry of a checkpoint, to copy into a weights file made from it (empty if none)."""
+    return {"simulator_version": ckpt["simulator_version"]} if "simulator_version" in ckpt else {}
 
 
 def save_registrar(net: Registrar, out_path: str | Path, name: str | None = None) -> Path:
