@@ -204,6 +204,15 @@ def test_the_users_overrides_reach_the_stages_that_take_them_and_only_those_are_
         load_recipe(tmp_path / "bad.yaml")
 
 
+def test_a_stage_with_a_seed_offset_draws_with_the_commands_seed_plus_it_and_the_others_with_the_seed(tmp_path):
+    stages = [Stage("first", ("experiment=uraft_pretrain",), 60.0), Stage("second", ("experiment=uraft_finetune",), 60.0, seed_offset=1)]
+    first, second = stage_configs(CONFIGS, stages, ["seed=5"], tmp_path)
+    assert (first.seed, second.seed) == (5, 6)
+    (tmp_path / "bad.yaml").write_text("stages: [{name: one, overrides: [a=1], seconds_per_step: 2.0, seed_offset: 0.5}]\n")
+    with pytest.raises(ValueError, match=r"bad.yaml: seed_offset must be a whole number"):
+        load_recipe(tmp_path / "bad.yaml")
+
+
 def _documented_warm_start_command() -> list[str]:
     """The train.py overrides weights/README.md gives for weights/uraft.pt's last stage."""
     section = (ROOT / "weights" / "README.md").read_text().split("## `uraft.pt`")[1].split("\n## ")[0]
@@ -226,6 +235,7 @@ def test_the_warm_recipe_makes_the_shipped_networks_documented_continuation_afte
     assert all(OmegaConf.select(mine, k) == OmegaConf.select(theirs, k) for mine, theirs in zip(configs, long)
                for k in ("loss", "data", "trainer.max_steps", "model.net.pretrained"))  # the first four are uraft_long's
     assert warm_start.data.train_pairs.reference_force_n == [2.0, 22.0]  # pairs between any two frames
+    assert warm_start.data.known_motion.zoom_max == 2.0 and warm_start.seed == 3 and finetuning.seed == 2
     assert round(sum(estimate_minutes(warm, configs))) == 252  # 201 + 18 (the teacher's 4410 pairs) + 300 steps at 6.5 s
     assert product_checkpoint(warm, tmp_path) == tmp_path / "warm_start" / "checkpoints" / "last.ckpt"
     assert product_checkpoint(URAFT, tmp_path) == tmp_path / "finetuning" / "checkpoints" / "best.ckpt"

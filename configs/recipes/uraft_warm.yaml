@@ -2,8 +2,10 @@
 # the known-motion pairs weighted 1.0 (×5) and half of them warm-started from their flow plus a smooth error of up
 # to 4 px (loss.warm_start_probability=0.5): what video tracking asks, which starts each frame from the previous
 # frame's flow; its training pairs join any two frames of a location (1-20 N apart), not only the 2 N frame to the
-# others. The recipe of weights/uraft.pt (docs/registration.md, "Warm-start training from the shipped network (a
-# pilot)" and "Pairs between any two frames in the warm-start stage"):
+# others; its known-motion pairs made from crops magnified 1-2x (+data.known_motion.zoom_max=2.0), and drawn with
+# the command's seed + 1 (of the two seeds run for this stage, the rule shipped seed 3). The recipe of
+# weights/uraft.pt (docs/registration.md, "Warm-start training from the shipped network (a pilot)", "Pairs between
+# any two frames in the warm-start stage" and "Magnified known-motion pairs (a pilot)"):
 # `python train.py model=uraft loss=fa_cyclic seed=2 recipe=uraft_warm` (`make uraft`); the user's
 # overrides (the loss) reach both fine-tuning stages. About 4 h 10 on 2 CPU threads (resumable), or bench/gpu_uraft.py
 # --recipe uraft_warm. Its product is the last stage's last.ckpt.
@@ -15,7 +17,8 @@ stages:
     overrides: [experiment=uraft_distill, data.train_swap=0.5, trainer.max_steps=300, trainer.val_check_interval=100,
                 model.optimizer.lr=1.0e-4, model.scheduler.max_lr=1.0e-4, loss.known_motion_weight=1.0,
                 loss.warm_start_probability=0.5, 'data.train_pairs.reference_force_n=[2.0,22.0]',
-                'data.train_pairs.deformed_force_n=[2.0,22.0]']
+                'data.train_pairs.deformed_force_n=[2.0,22.0]', +data.known_motion.zoom_max=2.0]
+    seed_offset: 1
     seconds_per_step: 5.0    # as the fine-tuning's (the warm start changes only where its iterations begin)
     seconds_per_step_by_loss: {fa_cyclic: 6.5, cyclic: 6.4}
     setup_minutes: 18.0      # the teacher's flows of the 4410 pairs between any two frames (18 min, 2 threads)

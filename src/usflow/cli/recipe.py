@@ -37,7 +37,8 @@ class Stage:
     what the recipe makes (:func:`product_checkpoint`). ``seconds_per_step_by_loss`` replaces
     ``seconds_per_step`` when the stage's composed ``loss.kind`` is one of its keys (the cyclic losses register
     each pair twice). The user's command-line overrides reach the stages with ``takes_user_overrides`` (the last
-    stage when no stage has it), e.g. every stage that trains with the chosen loss."""
+    stage when no stage has it), e.g. every stage that trains with the chosen loss. ``seed_offset`` is added to the
+    command's seed for this stage alone (a stage whose shipped run was another of its seeds than the earlier stages')."""
 
     name: str
     overrides: tuple[str, ...]
@@ -47,6 +48,7 @@ class Stage:
     checkpoint: str = "last.ckpt"
     hands_on: str = "model.net.pretrained"
     takes_user_overrides: bool = False
+    seed_offset: int = 0
 
 
 def recipe_file(name: str, config_dir: str | Path) -> Path:
@@ -104,6 +106,8 @@ def _stage_list(path: Path, entries: list) -> list[Stage]:
         raise ValueError(f"recipe {path}: seconds_per_step_by_loss must be a mapping by loss kind, e.g. {{cyclic: 6.5}}")
     if not all(isinstance(stage.takes_user_overrides, bool) for stage in stages):
         raise ValueError(f"recipe {path}: takes_user_overrides must be true or false")
+    if not all(type(stage.seed_offset) is int for stage in stages):
+        raise ValueError(f"recipe {path}: seed_offset must be a whole number")
     return stages
 
 
@@ -132,7 +136,11 @@ def stage_configs(config_dir: str | Path, stages: list[Stage], user_overrides: l
         passed = own if i in takers else passed_to_every_stage(own)
         start = [f"{stages[i - 1].hands_on}={previous}"] if previous else []
         out = Path(output_dir) / stage.name
-        configs.append(compose_config(config_dir, "train", [*stage.overrides, *start, *passed, "recipe=null"], out))
+        overrides = [*stage.overrides, *start, *passed, "recipe=null"]
+        config = compose_config(config_dir, "train", overrides, out)
+        if stage.seed_offset:
+            config = compose_config(config_dir, "train", [*overrides, f"seed={config.seed + stage.seed_offset}"], out)
+        configs.append(config)
         previous = out / "checkpoints" / stage.checkpoint
     return configs
 
