@@ -181,6 +181,17 @@ def test_train_uraft_then_eval_and_register_from_its_checkpoint(tiny_dataset, tm
 
     assert read_checkpoint(weights)["hyper_parameters"]["name"] == "uraft_fa_cyclic"
     assert read_checkpoint(export_weights(ckpt, tmp_path / "named.pt", name="uraft"))["hyper_parameters"]["name"] == "uraft"
+    from usflow.baselines import DISRegistrar
+    from usflow.pipeline import Pipeline
+    from usflow.registration import load_registrar, save_registrar
+
+    scaled = export_weights(ckpt, tmp_path / "scaled.pt", input_scale=2.0)  # the same network on frames resampled 2×
+    assert load_registrar(scaled).input_scale == 2.0
+    assert read_checkpoint(scaled).get("simulator_version") == read_checkpoint(ckpt).get("simulator_version")
+    assert register(seq.load_image(0), seq.load_image(3), method="uraft", checkpoint=str(scaled), num_iters=2).shape == (64, 64, 2)
+    classical = save_registrar(Pipeline(stages=[DISRegistrar()]), tmp_path / "classical.pt")
+    with pytest.raises(ValueError, match=r"input_scale: .*classical.pt holds a Pipeline, not a U-RAFT network alone"):
+        export_weights(classical, tmp_path / "x.pt", input_scale=2.0)
 
 
 def test_distillation_experiment_trains_with_all_its_terms(tiny_dataset, tmp_path):

@@ -197,14 +197,26 @@ def _read_checkpoint(path: Path, mtime_ns: int | None) -> dict:
     return ckpt
 
 
-def export_weights(checkpoint: str | Path, out_path: str | Path, name: str | None = None) -> Path:
+def export_weights(checkpoint: str | Path, out_path: str | Path, name: str | None = None,
+                   input_scale: float | None = None) -> Path:
     """Write the network of a training checkpoint alone (no optimiser state): a file
     :func:`register` and :func:`load_registrar` read like the checkpoint, named ``name`` in tables (default: the
-    run's name). Written atomically; refuses to overwrite."""
+    run's name). ``input_scale``: a U-RAFT network's frames are resampled by this factor at test
+    (:class:`usflow.models.raft.RAFTRegistrar`; ``None``: as trained). Written atomically; refuses to overwrite."""
     out_path = _new_file(out_path)
     ckpt = read_checkpoint(checkpoint)
-    return _write_weights(out_path, ckpt["registrar"], {k: v for k, v in ckpt["state_dict"].items() if k.startswith("net.")},
+    record = ckpt["registrar"] if input_scale is None else _record_at_input_scale(ckpt["registrar"], input_scale, checkpoint)
+    return _write_weights(out_path, record, {k: v for k, v in ckpt["state_dict"].items() if k.startswith("net.")},
                           name or ckpt.get("hyper_parameters", {}).get("name", out_path.stem), **_simulator_version(ckpt))
+
+
+def _record_at_input_scale(record: dict, input_scale: float, checkpoint: str | Path) -> dict:
+    """A U-RAFT network's :func:`registrar_record` run at ``input_scale``; a one-line error naming ``checkpoint``
+    for any other registrar."""
+    net = build_registrar(record)
+    if not hasattr(net, "with_input_scale"):
+        raise ValueError(f"input_scale: {checkpoint} holds a {type(net).__name__}, not a U-RAFT network alone")
+    return registrar_record(net.with_input_scale(input_scale))
 
 
 def average_weights(checkpoints: Sequence[str | Path], out_path: str | Path, name: str | None = None) -> Path:

@@ -4,7 +4,9 @@ import pytest
 import torch
 
 from usflow.flow import warp
-from usflow.models.raft import RAFTRegistrar, _padding
+from usflow.models.raft import RAFTRegistrar, _padding, _resized_flow
+
+from usflow.registration import load_registrar
 
 from ..conftest import save_registrar
 
@@ -44,9 +46,10 @@ def _shifted_pair():
     return ref, warp(ref, gt), gt
 
 
-def test_warm_start_from_ground_truth_beats_zero_start():
+@pytest.mark.parametrize("input_scale", [1.0, 1.5])
+def test_warm_start_from_ground_truth_beats_zero_start(input_scale):
     ref, deformed, gt = _shifted_pair()
-    net = RAFTRegistrar(num_iters=1).eval()  # untrained: one update barely moves the flow
+    net = RAFTRegistrar(num_iters=1, input_scale=input_scale).eval()  # untrained: one update barely moves the flow
     with torch.no_grad():
         from_zero = net(deformed, ref)
         from_gt = net(deformed, ref, flow_init=gt)
@@ -104,3 +107,30 @@ def test_network_is_one_raft_pass_and_records_only_its_own_options():
     assert [type(m).__name__ for m in net.children()] == ["RAFT"]
     with pytest.raises(TypeError, match="guide"):
         RAFTRegistrar(guide="x.pt")  # combinations are pipelines (usflow.pipeline), not network options
+
+
+def test_a_resampled_input_gives_the_flow_in_the_frames_pixels_and_is_recorded(tmp_path):
+    net = RAFTRegistrar(num_iters=2).eval()
+    scaled = net.with_input_scale(1.5)
+    assert scaled.raft is net.raft and net.input_scale == 1.0 and "input_scale" not in net.config
+    assert scaled.config == {**net.config, "input_scale": 1.5}
+    assert load_registrar(save_registrar(scaled, tmp_path / "scaled.pt")).input_scale == 1.5
+    ref, deformed, gt = _shifted_pair()
+    with torch.no_grad():
+        flow = scaled(deformed[..., :100, :90], ref[..., :100, :90], flow_init=gt[..., :100, :90])
+        assert flow.shape == (1, 2, 100, 90) and torch.isfinite(flow).all()
+        # the frames' own encoding is the one a joint pass computes, at the resampled size
+        features = scaled.encode(deformed), scaled.encode(ref)
+        assert features[0].shape[-2:] == (24, 24)  # 128 px × 1.5 = 192 px, at 1/8
+        torch.testing.assert_close(scaled.iterations(deformed, ref, deformed_features=features[0],
+                                                     reference_features=features[1])[-1], scaled(deformed, ref))
+    with pytest.raises(ValueError, match=r"input_scale: expected a positive factor, got 0"):
+        RAFTRegistrar(input_scale=0)
+
+
+def test_a_warm_start_is_resampled_into_the_networks_pixels_and_back():
+    constant = torch.tensor([2.0, -1.0]).view(1, 2, 1, 1).expand(1, 2, 40, 60)
+    grown = _resized_flow(constant, (80, 90))  # 2× axially, 1.5× laterally
+    torch.testing.assert_close(grown[:, 0], torch.full((1, 80, 90), 3.0))
+    torch.testing.assert_close(grown[:, 1], torch.full((1, 80, 90), -2.0))
+    torch.testing.assert_close(_resized_flow(grown, (40, 60)), constant)

@@ -36,6 +36,10 @@ class RAFTRegistrar(Registrar):
     ``pretrained``: a local torchvision RAFT state dict, or a usflow checkpoint or weights file whose network
     is (or whose pipeline ends in) a RAFT of this variant (:func:`load_raft_weights`); never a download.
     ``num_iters``: update iterations (at most); ``min_size``: inputs are padded to at least this many px per side.
+    ``input_scale``: the frames are resampled by this factor (bicubic) before the pass and the flow back to the
+    frames' size (area average, in the frames' px): at 2, RAFT's 1/8-resolution update works at 1/4 of the frames'
+    pixels, for about four times the time per pair; 1 (the default) runs the frames as they are. ``stop_below_px``
+    then counts the resampled frames' px.
     ``stop_below_px``: adaptive iterations: stop once an update moves every pair of the batch by less than this
     many px on average (full resolution); ``None`` runs all ``num_iters``. Online tracking from a warm start
     converges in a few updates.
@@ -45,13 +49,14 @@ class RAFTRegistrar(Registrar):
     """
 
     def __init__(self, *, variant: str = "raft_small", pretrained: str | None = None, num_iters: int = 12, min_size: int = 128,
-                 stop_below_px: float | None = None):
+                 stop_below_px: float | None = None, input_scale: float = 1.0):
         super().__init__()
         if variant not in VARIANTS:
             raise ValueError(f"variant: expected one of {', '.join(VARIANTS)}, got {variant!r}")
         self.variant = variant
         self.min_size = min_size
         self._set_iterations({"variant": variant, "min_size": min_size}, num_iters, stop_below_px)
+        self._set_input_scale(input_scale)
         self.raft = VARIANTS[variant](weights=None, progress=False)
         # Near-black ultrasound regions (lumens, shadows, masked images) drive activations subnormal,
         # which makes RAFT ~50x slower on CPUs; flushing them to zero changes no result that matters.
@@ -65,6 +70,23 @@ class RAFTRegistrar(Registrar):
         other = copy.copy(self)
         other._set_iterations(self.config, num_iters, stop_below_px)
         return other
+
+    def with_input_scale(self, input_scale: float) -> "RAFTRegistrar":
+        """The same network (weights shared, not copied) run on the frames resampled by ``input_scale``."""
+        other = copy.copy(self)
+        other.config = dict(self.config)
+        other._set_input_scale(input_scale)
+        return other
+
+    def _set_input_scale(self, input_scale: float) -> None:
+        """Validate and set :attr:`input_scale`; :attr:`config` records it when it is not 1 (files written before
+        it existed rebuild the same network)."""
+        if isinstance(input_scale, bool) or not isinstance(input_scale, (int, float)) or not input_scale > 0:
+            raise ValueError(f"input_scale: expected a positive factor, got {input_scale!r}")
+        self.input_scale = float(input_scale)
+        self.config.pop("input_scale", None)
+        if self.input_scale != 1.0:
+            self.config["input_scale"] = self.input_scale
 
     def _set_iterations(self, config: dict, num_iters: int, stop_below_px: float | None) -> None:
         """Validate and set the iteration settings, and :attr:`config` (what rebuilds the network, no weights
@@ -97,6 +119,9 @@ class RAFTRegistrar(Registrar):
         video's fixed frame is encoded once); ``None`` encodes it here."""
         check_pair_batch(deformed, reference)
         check_flow_init(flow_init, deformed)
+        if self.input_scale != 1.0:
+            return self._iterations_resampled(deformed, reference, num_iters=num_iters, flow_init=flow_init,
+                                              deformed_features=deformed_features, reference_features=reference_features)
         h, w = deformed.shape[-2:]
         pad = _padding(h, w, self.min_size)
         image1 = _to_raft_input(deformed, pad)
@@ -114,12 +139,25 @@ class RAFTRegistrar(Registrar):
         left, _, top, _ = pad
         return [f[..., top : top + h, left : left + w] for f in flows]
 
+    def _iterations_resampled(self, deformed: torch.Tensor, reference: torch.Tensor, *, flow_init: torch.Tensor | None,
+                              **options) -> list[torch.Tensor]:
+        """:meth:`iterations` of the frames ``(B, 1, H, W)`` resampled by :attr:`input_scale`, each flow brought back
+        to ``(B, 2, H, W)`` in the frames' px; ``flow_init`` is resampled the other way."""
+        h, w = deformed.shape[-2:]
+        size = _scaled_size(h, w, self.input_scale)
+        init = None if flow_init is None else _resized_flow(flow_init, size)
+        flows = self.with_input_scale(1.0).iterations(_resized_image(deformed, size), _resized_image(reference, size),
+                                                      flow_init=init, **options)
+        return [_resized_flow(f, (h, w)) for f in flows]
+
     def encode(self, image: torch.Tensor) -> torch.Tensor:
         """RAFT's features ``(B, C, H'/8, W'/8)`` of ``image`` ``(B, 1, H, W)`` (padded as :meth:`iterations` pads),
         to pass as ``deformed_features`` or ``reference_features`` when many pairs share one frame. The encoder
         normalises each image on its own (instance norm), so they are the features a joint pass computes."""
         if image.ndim != 4 or image.shape[1] != 1:
             raise ValueError(f"image: expected (B, 1, H, W), got {tuple(image.shape)}")
+        if self.input_scale != 1.0:
+            image = _resized_image(image, _scaled_size(*image.shape[-2:], self.input_scale))
         pad = _padding(*image.shape[-2:], self.min_size)
         return self.raft.feature_encoder(_to_raft_input(image, pad))
 
@@ -205,6 +243,28 @@ def _padding(h: int, w: int, min_size: int) -> tuple[int, int, int, int]:
 
     ph, pw = total(h), total(w)
     return pw // 2, pw - pw // 2, ph // 2, ph - ph // 2
+
+
+def _scaled_size(h: int, w: int, scale: float) -> tuple[int, int]:
+    """``(h, w)`` times ``scale``, rounded, at least 1 px."""
+    return max(1, round(h * scale)), max(1, round(w * scale))
+
+
+def _resized_image(image: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
+    """``(B, 1, H, W)`` in [0, 1] resampled to ``size`` (bicubic, antialiased when shrinking), kept in [0, 1]."""
+    shrinking = size[0] < image.shape[-2] or size[1] < image.shape[-1]
+    return F.interpolate(image, size=size, mode="bicubic", align_corners=False, antialias=shrinking).clamp(0, 1)
+
+
+def _resized_flow(flow: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
+    """A flow ``(B, 2, H, W)`` resampled to ``size`` (area average when shrinking, bilinear when growing), its
+    vectors scaled per axis to the new pixels."""
+    h, w = flow.shape[-2:]
+    shrinking = size[0] < h or size[1] < w
+    resized = F.interpolate(flow, size=size, mode="area") if shrinking else \
+        F.interpolate(flow, size=size, mode="bilinear", align_corners=False)
+    factors = torch.tensor([size[1] / w, size[0] / h], dtype=flow.dtype, device=flow.device).view(1, 2, 1, 1)
+    return resized * factors
 
 
 def _to_raft_input(image: torch.Tensor, pad: tuple[int, int, int, int]) -> torch.Tensor:
