@@ -53,8 +53,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-import torch.nn.functional as F  # noqa: E402
 
+from usflow.data.resample import resample_flows, resample_frames  # noqa: E402
 from usflow.data.textures import random_ultrasound_texture  # noqa: E402
 from usflow.eval.known_motion import (AXES, CHECKS, identical_motion_by_echo, known_motion_checks,  # noqa: E402
                                       own_start_errors, shift_error_parts, shift_gain, translation_error)
@@ -134,8 +134,9 @@ class Upsampled(torch.nn.Module):
         self.registrar, self.factor = registrar, factor
 
     def forward(self, deformed: torch.Tensor, reference: torch.Tensor) -> torch.Tensor:
-        up = lambda x: F.interpolate(x, scale_factor=self.factor, mode="bicubic").clamp(0, 1)  # noqa: E731
-        return F.avg_pool2d(self.registrar(up(deformed), up(reference)), self.factor) / self.factor
+        h, w = deformed.shape[-2:]
+        size = (h * self.factor, w * self.factor)
+        return resample_flows(self.registrar(resample_frames(deformed, size), resample_frames(reference, size)), (h, w))
 
 
 class Memoized:

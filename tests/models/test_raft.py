@@ -4,7 +4,8 @@ import pytest
 import torch
 
 from usflow.flow import warp
-from usflow.models.raft import RAFTRegistrar, _padding, _resized_flow
+from usflow.data.resample import resample_flows
+from usflow.models.raft import RAFTRegistrar, _padding
 
 from usflow.registration import load_registrar
 
@@ -130,7 +131,7 @@ def test_a_resampled_input_gives_the_flow_in_the_frames_pixels_and_is_recorded(t
 
 def test_a_warm_start_is_resampled_into_the_networks_pixels_and_back():
     constant = torch.tensor([2.0, -1.0]).view(1, 2, 1, 1).expand(1, 2, 40, 60)
-    grown = _resized_flow(constant, (80, 90))  # 2× axially, 1.5× laterally
+    grown = resample_flows(constant, (80, 90))  # 2× axially, 1.5× laterally
     torch.testing.assert_close(grown[:, 0], torch.full((1, 80, 90), 3.0))
     torch.testing.assert_close(grown[:, 1], torch.full((1, 80, 90), -2.0))
-    torch.testing.assert_close(_resized_flow(grown, (40, 60)), constant)
+    torch.testing.assert_close(resample_flows(grown, (40, 60)), constant)

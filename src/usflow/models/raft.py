@@ -24,6 +24,7 @@ from torchvision.models.optical_flow import raft_large, raft_small
 from torchvision.models.optical_flow._utils import make_coords_grid, upsample_flow
 
 from usflow.baselines.base import Registrar, check_flow_init, check_pair_batch
+from usflow.data.resample import resample_flows, resample_frames
 from usflow.torch_files import describe_torch_file, load_state_dict_exactly, load_torch_file
 
 VARIANTS = {"raft_small": raft_small, "raft_large": raft_large}
@@ -145,10 +146,10 @@ class RAFTRegistrar(Registrar):
         to ``(B, 2, H, W)`` in the frames' px; ``flow_init`` is resampled the other way."""
         h, w = deformed.shape[-2:]
         size = _scaled_size(h, w, self.input_scale)
-        init = None if flow_init is None else _resized_flow(flow_init, size)
-        flows = self.with_input_scale(1.0).iterations(_resized_image(deformed, size), _resized_image(reference, size),
+        init = None if flow_init is None else resample_flows(flow_init, size)
+        flows = self.with_input_scale(1.0).iterations(resample_frames(deformed, size), resample_frames(reference, size),
                                                       flow_init=init, **options)
-        return [_resized_flow(f, (h, w)) for f in flows]
+        return [resample_flows(f, (h, w)) for f in flows]
 
     def encode(self, image: torch.Tensor) -> torch.Tensor:
         """RAFT's features ``(B, C, H'/8, W'/8)`` of ``image`` ``(B, 1, H, W)`` (padded as :meth:`iterations` pads),
@@ -157,7 +158,7 @@ class RAFTRegistrar(Registrar):
         if image.ndim != 4 or image.shape[1] != 1:
             raise ValueError(f"image: expected (B, 1, H, W), got {tuple(image.shape)}")
         if self.input_scale != 1.0:
-            image = _resized_image(image, _scaled_size(*image.shape[-2:], self.input_scale))
+            image = resample_frames(image, _scaled_size(*image.shape[-2:], self.input_scale))
         pad = _padding(*image.shape[-2:], self.min_size)
         return self.raft.feature_encoder(_to_raft_input(image, pad))
 
@@ -248,23 +249,6 @@ def _padding(h: int, w: int, min_size: int) -> tuple[int, int, int, int]:
 def _scaled_size(h: int, w: int, scale: float) -> tuple[int, int]:
     """``(h, w)`` times ``scale``, rounded, at least 1 px."""
     return max(1, round(h * scale)), max(1, round(w * scale))
-
-
-def _resized_image(image: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
-    """``(B, 1, H, W)`` in [0, 1] resampled to ``size`` (bicubic, antialiased when shrinking), kept in [0, 1]."""
-    shrinking = size[0] < image.shape[-2] or size[1] < image.shape[-1]
-    return F.interpolate(image, size=size, mode="bicubic", align_corners=False, antialias=shrinking).clamp(0, 1)
-
-
-def _resized_flow(flow: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
-    """A flow ``(B, 2, H, W)`` resampled to ``size`` (area average when shrinking, bilinear when growing), its
-    vectors scaled per axis to the new pixels."""
-    h, w = flow.shape[-2:]
-    shrinking = size[0] < h or size[1] < w
-    resized = F.interpolate(flow, size=size, mode="area") if shrinking else \
-        F.interpolate(flow, size=size, mode="bilinear", align_corners=False)
-    factors = torch.tensor([size[1] / w, size[0] / h], dtype=flow.dtype, device=flow.device).view(1, 2, 1, 1)
-    return resized * factors
 
 
 def _to_raft_input(image: torch.Tensor, pad: tuple[int, int, int, int]) -> torch.Tensor:
