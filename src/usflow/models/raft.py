@@ -37,13 +37,13 @@ class RAFTRegistrar(Registrar):
     ``pretrained``: a local torchvision RAFT state dict, or a usflow checkpoint or weights file whose network
     is (or whose pipeline ends in) a RAFT of this variant (:func:`load_raft_weights`); never a download.
     ``num_iters``: update iterations (at most); ``min_size``: inputs are padded to at least this many px per side.
-    ``input_scale``: the frames are resampled by this factor (bicubic) before the pass and the flow back to the
-    frames' size (area average, in the frames' px): at 2, RAFT's 1/8-resolution update works at 1/4 of the frames'
-    pixels, for about four times the time per pair; 1 (the default) runs the frames as they are. ``stop_below_px``
-    then counts the resampled frames' px.
     ``stop_below_px``: adaptive iterations: stop once an update moves every pair of the batch by less than this
     many px on average (full resolution); ``None`` runs all ``num_iters``. Online tracking from a warm start
     converges in a few updates.
+    ``input_scale``: the frames are resampled by this factor (bicubic) before the pass and its flow back to the
+    frames' size and px (area average when the frames were enlarged): at 2, RAFT's 1/8-resolution update works at
+    1/4 of the frames' pixels, for about four times the time per pair (``stop_below_px`` then counts the resampled
+    frames' px); 1, the default, runs the frames as they are.
 
     Under autocast (bf16 / fp16), the correlation volume, its lookups and the coordinates stay in float32: RAFT's
     correlation dot products and coordinate sums lose sub-pixel precision in half precision.
