@@ -120,10 +120,11 @@ class RAFTRegistrar(Registrar):
         video's fixed frame is encoded once); ``None`` encodes it here."""
         check_pair_batch(deformed, reference)
         check_flow_init(flow_init, deformed)
-        if self.input_scale != 1.0:
-            return self._iterations_resampled(deformed, reference, num_iters=num_iters, flow_init=flow_init,
-                                              deformed_features=deformed_features, reference_features=reference_features)
+        frame_size = deformed.shape[-2:]
+        deformed, reference = self._network_frames(deformed), self._network_frames(reference)
         h, w = deformed.shape[-2:]
+        if flow_init is not None:
+            flow_init = resample_flows(flow_init, (h, w))  # into the network's px (unchanged at input_scale 1)
         pad = _padding(h, w, self.min_size)
         image1 = _to_raft_input(deformed, pad)
         fmap1, fmap2 = deformed_features, reference_features
@@ -138,18 +139,13 @@ class RAFTRegistrar(Registrar):
         init = F.pad(flow_init, pad, mode="replicate") if flow_init is not None else None
         flows = self._refine(image1, fmap1, fmap2, num_iters or self.num_iters, init)
         left, _, top, _ = pad
-        return [f[..., top : top + h, left : left + w] for f in flows]
+        return [resample_flows(f[..., top : top + h, left : left + w], frame_size) for f in flows]
 
-    def _iterations_resampled(self, deformed: torch.Tensor, reference: torch.Tensor, *, flow_init: torch.Tensor | None,
-                              **options) -> list[torch.Tensor]:
-        """:meth:`iterations` of the frames ``(B, 1, H, W)`` resampled by :attr:`input_scale`, each flow brought back
-        to ``(B, 2, H, W)`` in the frames' px; ``flow_init`` is resampled the other way."""
-        h, w = deformed.shape[-2:]
-        size = _scaled_size(h, w, self.input_scale)
-        init = None if flow_init is None else resample_flows(flow_init, size)
-        flows = self.with_input_scale(1.0).iterations(resample_frames(deformed, size), resample_frames(reference, size),
-                                                      flow_init=init, **options)
-        return [resample_flows(f, (h, w)) for f in flows]
+    def _network_frames(self, image: torch.Tensor) -> torch.Tensor:
+        """Frames ``(B, 1, H, W)`` as the network sees them: resampled by :attr:`input_scale` (unchanged at 1)."""
+        if self.input_scale == 1.0:
+            return image
+        return resample_frames(image, _scaled_size(*image.shape[-2:], self.input_scale))
 
     def encode(self, image: torch.Tensor) -> torch.Tensor:
         """RAFT's features ``(B, C, H'/8, W'/8)`` of ``image`` ``(B, 1, H, W)`` (padded as :meth:`iterations` pads),
@@ -157,8 +153,7 @@ class RAFTRegistrar(Registrar):
         normalises each image on its own (instance norm), so they are the features a joint pass computes."""
         if image.ndim != 4 or image.shape[1] != 1:
             raise ValueError(f"image: expected (B, 1, H, W), got {tuple(image.shape)}")
-        if self.input_scale != 1.0:
-            image = resample_frames(image, _scaled_size(*image.shape[-2:], self.input_scale))
+        image = self._network_frames(image)
         pad = _padding(*image.shape[-2:], self.min_size)
         return self.raft.feature_encoder(_to_raft_input(image, pad))
 
