@@ -31,11 +31,11 @@ bench: $(STAMP)
 	$(PY) bench/bench_sim.py
 
 # U-RAFT, the network alone, by the recipe of weights/uraft.pt (configs/recipes/uraft_warm.yaml,
-# docs/registration.md; ~4 h on 2 CPU cores; URAFT_RECIPE=uraft_long: weights/uraft_long.pt's, ~3 h 20 min, without
+# docs/registration.md; ~4 h 45 min on 2 CPU cores; URAFT_RECIPE=uraft_long: weights/uraft_long.pt's, ~3 h 20 min, without
 # the warm-start stage; URAFT_RECIPE=uraft: the ~2 h 10 min one with 3000 pre-training steps): pre-training on
 # generated textures, then fine-tuning on the phantom without ground truth (the loss and seed of weights/uraft.pt:
-# fa_cyclic, seed 2; distillation of DIS, known-motion pairs), then more of it with warm-started known-motion pairs;
-# its table and its weights file. Rerunning after an interruption continues where it stopped; a finished URAFT_DIR (its uraft.pt) is never
+# fa_cyclic, seed 2; distillation of DIS, known-motion pairs), then more of it with warm-started known-motion pairs
+# on frames resampled 1.5x; its weights file (with the recipe's test-time iterations), then that file's table. Rerunning after an interruption continues where it stopped; a finished URAFT_DIR (its uraft.pt) is never
 # written into.
 URAFT_DIR ?= outputs/uraft
 URAFT_LOSS ?= fa_cyclic
@@ -44,10 +44,9 @@ URAFT_RECIPE ?= uraft_warm
 uraft: $(STAMP)
 	@test ! -e $(URAFT_DIR)/uraft.pt || { echo "$(URAFT_DIR)/uraft.pt exists: move it away or set URAFT_DIR=<new folder>"; exit 1; }
 	$(PY) train.py model=uraft loss=$(URAFT_LOSS) seed=$(URAFT_SEED) recipe=$(URAFT_RECIPE) test=false paths.output_dir=$(URAFT_DIR)
-	P=$$($(PY) -c "from usflow.cli.recipe import load_recipe, product_checkpoint, recipe_file; \
-		print(product_checkpoint(load_recipe(recipe_file('$(URAFT_RECIPE)', 'configs')), '$(URAFT_DIR)'))") && \
-	$(PY) eval.py paths.output_dir=$(URAFT_DIR)/eval ckpt_path=$$P && \
-	$(PY) -c "from usflow.registration import export_weights as e; print('weights:', e('$$P', '$(URAFT_DIR)/uraft.pt', name='uraft'))"
+	W=$$($(PY) -c "from usflow.cli.recipe import export_product, load_recipe, recipe_file; \
+		print(export_product(load_recipe(recipe_file('$(URAFT_RECIPE)', 'configs')), '$(URAFT_DIR)', '$(URAFT_DIR)/uraft.pt', 'uraft'))") && \
+	echo "weights: $$W" && $(PY) eval.py paths.output_dir=$(URAFT_DIR)/eval ckpt_path=$$W
 
 # The pipeline uraft+dis+vr (~35 min on 2 CPU cores): a network trained unsupervised from scratch (loss us, 1200
 # steps), a copy fine-tuned to correct DIS started from the network's smoothed flow (experiment=uraft_guided),

@@ -16,8 +16,9 @@ written holds a finished schedule and is refused.
 What a GPU changes is the length: ``--steps-scale K`` multiplies every stage's step count, ``--steps
 pretraining=20000`` sets one stage's; ``--batch``, ``--crop`` and ``--workers`` apply to every stage (default: the
 recipe's batch and crop, no loader workers). ``--train`` overrides reach the fine-tuning, and those naming the data or
-the seed every stage, as on ``train.py``'s command line. Then one ``eval.py`` table of the fine-tuned networks,
-seeds merged per loss (``uraft_<loss>_seed<k>``), beside ``--methods`` (the default leaves out Demons: SimpleITK is
+the seed every stage, as on ``train.py``'s command line. Each run's network is exported as ``<run>/uraft.pt`` (at
+the recipe's test-time iterations), then one ``eval.py`` table of these networks, seeds merged per loss
+(``uraft_<loss>_seed<k>``), beside ``--methods`` (the default leaves out Demons: SimpleITK is
 not on the GPU machine), on the fresh test set. Writes ``DIR/eval/`` (registration.md,
 registration_differences.md) and ``DIR/schedule.md`` (what ran, its steps and minutes).
 
@@ -102,7 +103,7 @@ def main() -> None:
 
     from usflow.cli.common import compose_config
     from usflow.cli.evaluate import evaluate
-    from usflow.cli.recipe import (link_earlier_stages, load_recipe, product_checkpoint, recipe_file, run_recipe,
+    from usflow.cli.recipe import (export_product, link_earlier_stages, load_recipe, recipe_file, run_recipe,
                                    shared_stage_count, stage_configs)
     from usflow.cli.train import train
 
@@ -128,8 +129,9 @@ def main() -> None:
                 link_earlier_stages(stages, out / f"{args.losses[0]}_seed{seed}", run_dir)
             start = time.perf_counter()
             run_recipe(args.recipe, stages, CONFIGS, [f"loss={loss}", f"seed={seed}", *args.train], run_dir, train)
-            checkpoints.append(product_checkpoint(stages, run_dir))
-            names.append(f"uraft_{loss}_seed{seed}")
+            weights, name = run_dir / "uraft.pt", f"uraft_{loss}_seed{seed}"  # the network alone, as it would ship
+            checkpoints.append(weights if weights.is_file() else export_product(stages, run_dir, weights, name))
+            names.append(name)
             log.append(f"| {run_dir.name} | {steps if loss == args.losses[0] else f'{own} (the rest linked)'} "
                        f"| {(time.perf_counter() - start) / 60:.1f} |")
             (out / "schedule.md").write_text("\n".join(log) + "\n")

@@ -186,12 +186,16 @@ def test_train_uraft_then_eval_and_register_from_its_checkpoint(tiny_dataset, tm
     from usflow.registration import load_registrar, save_registrar
 
     scaled = export_weights(ckpt, tmp_path / "scaled.pt", input_scale=2.0)  # the same network on frames resampled 2×
-    assert load_registrar(scaled).input_scale == 2.0
+    assert load_registrar(scaled).input_scale == 2.0 and load_registrar(scaled).num_iters == load_registrar(ckpt).num_iters
+    longer = load_registrar(export_weights(ckpt, tmp_path / "longer.pt", input_scale=1.5, num_iters=5))
+    assert (longer.input_scale, longer.num_iters) == (1.5, 5)
     assert read_checkpoint(scaled).get("simulator_version") == read_checkpoint(ckpt).get("simulator_version")
     assert register(seq.load_image(0), seq.load_image(3), method="uraft", checkpoint=str(scaled), num_iters=2).shape == (64, 64, 2)
     classical = save_registrar(Pipeline(stages=[DISRegistrar()]), tmp_path / "classical.pt")
     with pytest.raises(ValueError, match=r"input_scale: .*classical.pt holds a Pipeline, not a U-RAFT network alone"):
         export_weights(classical, tmp_path / "x.pt", input_scale=2.0)
+    with pytest.raises(ValueError, match=r"num_iters: .*classical.pt holds a Pipeline"):
+        export_weights(classical, tmp_path / "y.pt", num_iters=12)
 
 
 def test_distillation_experiment_trains_with_all_its_terms(tiny_dataset, tmp_path):

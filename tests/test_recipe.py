@@ -11,7 +11,7 @@ import torch
 from omegaconf import OmegaConf, open_dict
 
 from usflow.cli.common import compose_config
-from usflow.cli.recipe import (Stage, estimate_minutes, link_earlier_stages, load_recipe, product_checkpoint, recipe_file, recipe_name,
+from usflow.cli.recipe import (Stage, estimate_minutes, export_product, link_earlier_stages, load_recipe, product_checkpoint, recipe_file, recipe_name,
                                run_recipe, stage_configs, stage_state)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -213,6 +213,22 @@ def test_a_stage_with_a_seed_offset_draws_with_the_commands_seed_plus_it_and_the
         load_recipe(tmp_path / "bad.yaml")
 
 
+def test_the_product_is_exported_with_the_last_stages_test_iterations(tmp_path):
+    from usflow.models.raft import RAFTRegistrar
+    from usflow.registration import load_registrar, save_registrar
+
+    stages = [Stage("one", ("a=1",), 1.0), Stage("two", ("a=2",), 1.0, test_num_iters=5)]
+    (tmp_path / "two" / "checkpoints").mkdir(parents=True)
+    save_registrar(RAFTRegistrar(num_iters=2), tmp_path / "two" / "checkpoints" / "last.ckpt")
+    weights = export_product(stages, tmp_path, tmp_path / "uraft.pt", "uraft")
+    assert load_registrar(weights).num_iters == 5 and load_registrar(product_checkpoint(stages, tmp_path)).num_iters == 2
+    as_trained = export_product(stages[:1] + [Stage("two", ("a=2",), 1.0)], tmp_path, tmp_path / "plain.pt", "uraft")
+    assert load_registrar(as_trained).num_iters == 2
+    (tmp_path / "bad.yaml").write_text("stages: [{name: one, overrides: [a=1], seconds_per_step: 2.0, test_num_iters: 0}]\n")
+    with pytest.raises(ValueError, match=r"bad.yaml: test_num_iters must be a whole number >= 1"):
+        load_recipe(tmp_path / "bad.yaml")
+
+
 def _documented_warm_start_command() -> list[str]:
     """The train.py overrides weights/README.md gives for weights/uraft.pt's last stage."""
     section = (ROOT / "weights" / "README.md").read_text().split("## `uraft.pt`")[1].split("\n## ")[0]
@@ -229,13 +245,15 @@ def test_the_warm_recipe_makes_the_shipped_networks_documented_continuation_afte
     assert warm_start.model.net.pretrained == str(tmp_path / "finetuning" / "checkpoints" / "best.ckpt")
     documented = compose_config(CONFIGS, "train", _documented_warm_start_command(), tmp_path / "documented")
     assert documented.model.net.pretrained == "weights/uraft_long.pt"  # the export of the fine-tuning's best.ckpt
-    for key in ("loss", "data", "model.optimizer", "model.scheduler", "trainer.max_steps", "trainer.val_check_interval", "seed"):
+    for key in ("loss", "data", "model.optimizer", "model.scheduler", "model.net.input_scale", "trainer.max_steps",
+                "trainer.val_check_interval", "seed"):
         assert OmegaConf.select(warm_start, key) == OmegaConf.select(documented, key), key
     long = stage_configs(CONFIGS, load_recipe(recipe_file("uraft_long", CONFIGS)), ["loss=fa_cyclic", "seed=2"], tmp_path)
     assert all(OmegaConf.select(mine, k) == OmegaConf.select(theirs, k) for mine, theirs in zip(configs, long)
                for k in ("loss", "data", "trainer.max_steps", "model.net.pretrained"))  # the first four are uraft_long's
     assert warm_start.data.train_pairs.reference_force_n == [2.0, 22.0]  # pairs between any two frames
     assert warm_start.data.known_motion.zoom_max == 2.0 and warm_start.seed == 3 and finetuning.seed == 2
-    assert round(sum(estimate_minutes(warm, configs))) == 252  # 201 + 18 (the teacher's 4410 pairs) + 300 steps at 6.5 s
+    assert warm_start.model.net.input_scale == 1.5 and warm[-1].test_num_iters == 12
+    assert round(sum(estimate_minutes(warm, configs))) == 284  # 201 + 18 (the teacher's 4410 pairs) + 600 steps at 6.5 s
     assert product_checkpoint(warm, tmp_path) == tmp_path / "warm_start" / "checkpoints" / "last.ckpt"
     assert product_checkpoint(URAFT, tmp_path) == tmp_path / "finetuning" / "checkpoints" / "best.ckpt"

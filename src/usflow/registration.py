@@ -198,25 +198,34 @@ def _read_checkpoint(path: Path, mtime_ns: int | None) -> dict:
 
 
 def export_weights(checkpoint: str | Path, out_path: str | Path, name: str | None = None,
-                   input_scale: float | None = None) -> Path:
+                   input_scale: float | None = None, num_iters: int | None = None) -> Path:
     """Write the network of a training checkpoint alone (no optimiser state): a file
     :func:`register` and :func:`load_registrar` read like the checkpoint, named ``name`` in tables (default: the
-    run's name). ``input_scale``: a U-RAFT network's frames are resampled by this factor at test
-    (:class:`usflow.models.raft.RAFTRegistrar`; ``None``: as trained). Written atomically; refuses to overwrite."""
+    run's name). A U-RAFT network's test-time settings (:class:`usflow.models.raft.RAFTRegistrar`; ``None``: as
+    trained): ``input_scale``, its frames resampled by this factor; ``num_iters``, its update iterations, the
+    default of :func:`register`. Written atomically; refuses to overwrite."""
     out_path = _new_file(out_path)
     ckpt = read_checkpoint(checkpoint)
-    record = ckpt["registrar"] if input_scale is None else _record_at_input_scale(ckpt["registrar"], input_scale, checkpoint)
+    record = ckpt["registrar"]
+    if input_scale is not None or num_iters is not None:
+        record = _record_at_test_settings(record, checkpoint, input_scale, num_iters)
     return _write_weights(out_path, record, {k: v for k, v in ckpt["state_dict"].items() if k.startswith("net.")},
                           name or ckpt.get("hyper_parameters", {}).get("name", out_path.stem), **_simulator_version(ckpt))
 
 
-def _record_at_input_scale(record: dict, input_scale: float, checkpoint: str | Path) -> dict:
-    """A U-RAFT network's :func:`registrar_record` run at ``input_scale``; a one-line error naming ``checkpoint``
-    for any other registrar."""
+def _record_at_test_settings(record: dict, checkpoint: str | Path, input_scale: float | None,
+                             num_iters: int | None) -> dict:
+    """A U-RAFT network's :func:`registrar_record` run at ``input_scale`` and with ``num_iters`` (each ``None``:
+    unchanged); a one-line error naming ``checkpoint`` for any other registrar."""
     net = build_registrar(record)
     if not hasattr(net, "with_input_scale"):
-        raise ValueError(f"input_scale: {checkpoint} holds a {type(net).__name__}, not a U-RAFT network alone")
-    return registrar_record(net.with_input_scale(input_scale))
+        setting = "input_scale" if input_scale is not None else "num_iters"
+        raise ValueError(f"{setting}: {checkpoint} holds a {type(net).__name__}, not a U-RAFT network alone")
+    if input_scale is not None:
+        net = net.with_input_scale(input_scale)
+    if num_iters is not None:
+        net = net.with_iterations(num_iters, net.stop_below_px)
+    return registrar_record(net)
 
 
 def average_weights(checkpoints: Sequence[str | Path], out_path: str | Path, name: str | None = None) -> Path:

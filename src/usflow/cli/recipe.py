@@ -21,6 +21,7 @@ import yaml
 from omegaconf import DictConfig, open_dict
 
 from usflow.cli.common import compose_config, log
+from usflow.registration import export_weights
 
 # overrides of the user's command line that reach every stage, not only the last
 PASSED_TO_EVERY_STAGE = ("seed=", "data.root=", "data.default_root=", "paths.data_dir=", "trainer.accelerator=", "trainer.devices=")
@@ -38,7 +39,9 @@ class Stage:
     ``seconds_per_step`` when the stage's composed ``loss.kind`` is one of its keys (the cyclic losses register
     each pair twice). The user's command-line overrides reach the stages with ``takes_user_overrides`` (the last
     stage when no stage has it), e.g. every stage that trains with the chosen loss. ``seed_offset`` is added to the
-    command's seed for this stage alone (a stage whose shipped run was another of its seeds than the earlier stages')."""
+    command's seed for this stage alone (a stage whose shipped run was another of its seeds than the earlier stages').
+    ``test_num_iters``: the update iterations the last stage's network is exported with (:func:`export_product`;
+    ``None``: as trained)."""
 
     name: str
     overrides: tuple[str, ...]
@@ -49,6 +52,7 @@ class Stage:
     hands_on: str = "model.net.pretrained"
     takes_user_overrides: bool = False
     seed_offset: int = 0
+    test_num_iters: int | None = None
 
 
 def recipe_file(name: str, config_dir: str | Path) -> Path:
@@ -108,6 +112,9 @@ def _stage_list(path: Path, entries: list) -> list[Stage]:
         raise ValueError(f"recipe {path}: takes_user_overrides must be true or false")
     if not all(type(stage.seed_offset) is int for stage in stages):
         raise ValueError(f"recipe {path}: seed_offset must be a whole number")
+    if not all(stage.test_num_iters is None or (type(stage.test_num_iters) is int and stage.test_num_iters >= 1)
+               for stage in stages):
+        raise ValueError(f"recipe {path}: test_num_iters must be a whole number >= 1")
     return stages
 
 
@@ -160,6 +167,12 @@ def shared_stage_count(stages: list[Stage]) -> int:
 def product_checkpoint(stages: list[Stage], output_dir: str | Path) -> Path:
     """The checkpoint a recipe run in ``output_dir`` makes: its last stage's ``checkpoint``."""
     return Path(output_dir) / stages[-1].name / "checkpoints" / stages[-1].checkpoint
+
+
+def export_product(stages: list[Stage], output_dir: str | Path, out_path: str | Path, name: str) -> Path:
+    """Write the network a recipe run in ``output_dir`` makes (:func:`product_checkpoint`) alone, as a weights file
+    named ``name``, with its last stage's ``test_num_iters``; refuses to overwrite ``out_path``."""
+    return export_weights(product_checkpoint(stages, output_dir), out_path, name=name, num_iters=stages[-1].test_num_iters)
 
 
 def estimate_minutes(stages: list[Stage], configs: list[DictConfig]) -> list[float]:
