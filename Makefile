@@ -35,8 +35,9 @@ bench: $(STAMP)
 # the warm-start stage; URAFT_RECIPE=uraft: the ~2 h 10 min one with 3000 pre-training steps): pre-training on
 # generated textures, then fine-tuning on the phantom without ground truth (the loss and seed of weights/uraft.pt:
 # fa_cyclic, seed 2; distillation of DIS, known-motion pairs), then more of it with warm-started known-motion pairs
-# on frames resampled 1.5x; its weights file (with the recipe's test-time iterations), then that file's table. Rerunning after an interruption continues where it stopped; a finished URAFT_DIR (its uraft.pt) is never
-# written into.
+# on frames resampled 1.5x; its weights file (with the recipe's test-time iterations), then that file's table.
+# Rerunning after an interruption continues where it stopped; a finished URAFT_DIR (its uraft.pt) is never written
+# into (if only the table failed: .venv/bin/python eval.py ckpt_path=URAFT_DIR/uraft.pt).
 URAFT_DIR ?= outputs/uraft
 URAFT_LOSS ?= fa_cyclic
 URAFT_SEED ?= 2
