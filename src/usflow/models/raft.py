@@ -121,18 +121,19 @@ class RAFTRegistrar(Registrar):
         check_pair_batch(deformed, reference)
         check_flow_init(flow_init, deformed)
         frame_size = deformed.shape[-2:]
-        deformed, reference = self._network_frames(deformed), self._network_frames(reference)
+        deformed = self._network_frames(deformed)
         h, w = deformed.shape[-2:]
         if flow_init is not None:
             flow_init = resample_flows(flow_init, (h, w))  # into the network's px (unchanged at input_scale 1)
         pad = _padding(h, w, self.min_size)
         image1 = _to_raft_input(deformed, pad)
         fmap1, fmap2 = deformed_features, reference_features
+        # the reference is resampled and padded only when its features are not given (a video's cached frame)
+        image2 = _to_raft_input(self._network_frames(reference), pad) if fmap2 is None else None
         if fmap1 is None and fmap2 is None:
-            image2 = _to_raft_input(reference, pad)
             fmap1, fmap2 = torch.chunk(self.raft.feature_encoder(torch.cat([image1, image2], dim=0)), chunks=2, dim=0)
         fmap1 = self.raft.feature_encoder(image1) if fmap1 is None else fmap1
-        fmap2 = self.raft.feature_encoder(_to_raft_input(reference, pad)) if fmap2 is None else fmap2
+        fmap2 = self.raft.feature_encoder(image2) if fmap2 is None else fmap2
         if fmap1.shape != fmap2.shape:
             raise ValueError(f"deformed_features / reference_features: expected encode() of these images, got shapes "
                              f"{tuple(fmap1.shape)} and {tuple(fmap2.shape)}")
