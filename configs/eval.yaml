@@ -37,7 +37,7 @@ ckpt_path: null      # trained U-RAFT checkpoint(s): a path or [a.ckpt, b.ckpt];
 ckpt_names: null   # one table name per ckpt_path (null: as trained), e.g. [uraft_us_seed1,uraft_us_seed2]: seeds merge into one row (mean, std)
 ckpt_num_iters: null   # RAFT update iterations at test; null = as trained (more did not help on the phantom)
 seed: 12345
-rows: null   # the configured methods to run, e.g. [identity,dis_by_epe] (null: all); checkpoints are always added
+rows: null   # the configured methods to run, e.g. [identity,dis_by_epe] (null: all; []: none, only ckpt_path); checkpoints are always added
 compare_to: dis_by_epe   # <task>_differences.md: each method's EPE minus this method's, over locations (null: none)
 data:
   feature_radius: 8   # SIFT maps for the F-SSIM column

@@ -141,6 +141,8 @@ def test_eval_runs_the_chosen_rows_only(tiny_dataset, tmp_path):
     assert {r["method"] for r in rows} == {"identity", "dis_by_epe", "ground truth"}
     with pytest.raises(ValueError, match="rows: 'dis_tuned' is not a configured method"):
         evaluate(_compose("eval", [f"data.root={tiny_dataset}", TINY_PAIRS, "rows=[dis_tuned]"], tmp_path / "bad"))
+    with pytest.raises(ValueError, match=r"rows=\[\]: no configured method and no ckpt_path"):
+        evaluate(_compose("eval", [f"data.root={tiny_dataset}", TINY_PAIRS, "rows=[]"], tmp_path / "none"))
 
 
 def test_eval_rejects_unknown_task(tmp_path):
@@ -166,8 +168,8 @@ def test_train_uraft_then_eval_and_register_from_its_checkpoint(tiny_dataset, tm
     assert np.isfinite(metrics["train/loss"]) and "test/pairs_2N_10N/epe" in metrics
     ckpt = out / "checkpoints" / "last.ckpt"
     assert ckpt.is_file()
-    rows = evaluate(_compose("eval", [f"data.root={tiny_dataset}", TINY_PAIRS, f"ckpt_path={ckpt}", "~methods.demons"], tmp_path / "ev"))
-    assert "uraft_fa_cyclic" in {r["method"] for r in rows}
+    rows = evaluate(_compose("eval", [f"data.root={tiny_dataset}", TINY_PAIRS, f"ckpt_path={ckpt}", "rows=[]"], tmp_path / "ev"))
+    assert {r["method"] for r in rows} == {"uraft_fa_cyclic", "ground truth"}  # rows=[]: the checkpoint alone
     seq = read_dataset(tiny_dataset).split("test")[0]
     flow = register(seq.load_image(0), seq.load_image(3), method="uraft", checkpoint=str(ckpt), num_iters=2)
     assert flow.shape == (64, 64, 2) and flow.dtype == np.float32 and np.isfinite(flow).all()

@@ -62,8 +62,11 @@ def evaluate(cfg: DictConfig) -> list[dict]:
 
 
 def chosen_rows(cfg: DictConfig) -> list[str]:
-    """The configured methods to run: ``cfg.rows`` (names in ``cfg.methods``), or all of them when it is null."""
-    rows = list(cfg.get("rows") or cfg.methods)
+    """The configured methods to run: ``cfg.rows`` (names in ``cfg.methods``; ``[]``: none, only the checkpoints),
+    or all of them when it is null."""
+    rows = list(cfg.methods if cfg.get("rows") is None else cfg.rows)
+    if not rows and not cfg.get("ckpt_path"):
+        raise ValueError("rows=[]: no configured method and no ckpt_path; expected method names or a checkpoint to evaluate")
     unknown = [name for name in rows if name not in cfg.methods]
     if unknown:
         raise ValueError(f"rows: {unknown[0]!r} is not a configured method; expected names among {', '.join(cfg.methods)}")
