@@ -3,7 +3,7 @@
     .venv/bin/python bench/known_motion_checks.py CHECKPOINT ... [--classical farneback dis] [--out FILE.md]
         [--frames real|validation|fluid_textures] [--threads 1] [--figure FILE.png] [--shift-gain PX ...]
         [--translation-error PX ...] [--shift-parts] [--input-scale K] [--frame-scale S] [--anechoic] [--iterations N]
-        [--own-starts N]
+        [--own-starts N] [--per-frame]
 
 For each registrar (a usflow checkpoint or weights file: a network or a pipeline, ``FILE@K`` for stage ``K``
 of a pipeline alone; or a classical method by name) and each frame, :func:`usflow.eval.known_motion.known_motion_checks`: mean |u| between two identical
@@ -219,6 +219,7 @@ def main() -> None:
                         help="also the mean error |u - s| of constant shifts of PX, lateral and axial")
     parser.add_argument("--shift-parts", action="store_true",
                         help="also split the shift error into the shift misread as a whole and the flow's spread")
+    parser.add_argument("--per-frame", action="store_true", help="also each frame's checks (the real-frame gate's figures)")
     parser.add_argument("--anechoic", action="store_true",
                         help="also the identical-frame motion on the frames' anechoic pixels and on the rest")
     parser.add_argument("--input-scale", type=int, default=1, metavar="K",
@@ -253,15 +254,20 @@ def main() -> None:
     lines = [f"Known-answer checks on {len(images)} {args.frames} frames (px){scaled}.", "",
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     specs = [*args.classical, *args.checkpoints]
-    nets = {}
+    nets, per_frame = {}, {}
     for name, spec in zip(registrar_names(specs), specs):
         registrar = build(spec, args.iterations)
         net = nets[name] = Memoized(registrar if args.input_scale == 1 else Upsampled(registrar, args.input_scale))
-        results = [known_motion_checks(net, image) for image in images.values()]
+        results = per_frame[name] = [known_motion_checks(net, image) for image in images.values()]
         means = [np.mean([r[c] for r in results]) for c in CHECKS]
         worst = [np.max([r[c] for r in results]) for c in CHECKS]
         lines.append("| " + " | ".join([name, *(f"{v:.3f}" for v in (*means, *worst))]) + " |")
         print(lines[-1], flush=True)
+    if args.per_frame:
+        lines += ["", "Each frame (px).", "", "| registrar | frame | " + " | ".join(CHECKS) + " |",
+                  "|---|---|" + "---|" * len(CHECKS)]
+        lines += [f"| {name} | {frame} | " + " | ".join(f"{result[c]:.3f}" for c in CHECKS) + " |"
+                  for name, results in per_frame.items() for frame, result in zip(images, results)]
     if args.shift_gain:
         lines += shift_table(nets, images, args.shift_gain, shift_gain, "{:.2f}",
                              "Reported / true motion of a constant shift (median over pixels, mean over the {n} frames).")

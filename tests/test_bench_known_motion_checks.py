@@ -43,6 +43,18 @@ def test_table_of_classical_and_trained_registrars(checks, tmp_path):
         checks("--classical", "identity", "--out", str(out))  # never overwritten
 
 
+def test_per_frame_rows_name_each_crop(checks, tmp_path):
+    out = tmp_path / "frames.md"
+    checks("--classical", "identity", "--per-frame", "--out", str(out))
+    rows = [line.split("|")[1:-1] for line in out.read_text().split("Each frame (px).")[1].splitlines()
+            if line.startswith("| identity |")]
+    with np.load(checks.module.REAL_FRAMES) as frames:
+        assert [row[1].strip() for row in rows] == list(frames.files)  # one row per crop, in the file's order
+    for row in rows:  # no motion found: nothing between copies, the (+2, -1) px shift's whole size
+        identical, noisy, shift = (float(c) for c in row[2:5])
+        assert identical == noisy == 0.0 and shift == pytest.approx(2.236, abs=1e-3)
+
+
 def test_shift_parts_translation_errors_and_upsampled_inputs(checks, tmp_path):
     out = tmp_path / "parts.md"
     checks("--classical", "identity", "farneback", "--shift-parts", "--translation-error", "1", "-3", "--input-scale", "2",
