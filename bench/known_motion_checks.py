@@ -38,6 +38,8 @@ shadow) and on the rest (:func:`usflow.eval.known_motion.identical_motion_by_ech
 ``i``'s from seed ``i``) registered N times, the first from zero and each next pass from the previous pass's flow
 (:func:`usflow.eval.known_motion.own_start_errors`): flat for a registrar that returns its own answer, growing for
 one that drifts along a warm-started video.
+``--per-frame``: also each frame's four checks beside the mean and worst (on ``--frames real``, the figures
+``tests/test_shipped_uraft.py`` gates, crop by crop).
 """
 
 from __future__ import annotations
